@@ -1,0 +1,244 @@
+//! The benchmark scene: a dense, jammed packing of polydisperse disks (radii 0.5–1.5 mm, area
+//! fraction ≈ 0.85, k2 = 1e5 N/m, μ = 0.5, Δt = 2e-7 s), and its timing in ns per
+//! particle-step. Used by `dem bench` and `benches/step.rs`.
+
+use std::time::Instant;
+
+use glam::DVec2;
+
+use crate::contact::{
+    ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
+};
+use crate::particles::Particles;
+use crate::scenario::generate;
+use crate::walls::{Wall, WallControl};
+use crate::world::{Settings, World};
+
+/// Time step of the benchmark, s.
+pub const DT: f64 = 2e-7;
+/// Areal density, kg/m² (the paper's 1950 disks weigh ≈ 0.02 kg).
+pub const DENSITY: f64 = 3.0;
+/// Radius range, m.
+pub const RADII: [f64; 2] = [0.5e-3, 1.5e-3];
+/// Area fraction of the packing.
+pub const AREA_FRACTION: f64 = 0.85;
+/// Largest tile prepared by compression; larger packings are tiled from it.
+const MAX_TILE: usize = 4000;
+
+/// Which contact law the benchmark runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchLaw {
+    /// Luding's law (k1 = k2/2, k2 = 1e5 N/m, γn = 0.1 kg/s) with friction μ = 0.5, kt = 0.2·k2.
+    LudingFriction,
+    /// Luding's law with cohesion kc = 0.5·k2 and friction μ = 0.5.
+    LudingCohesionFriction,
+    /// Linear spring k = 1e5 N/m with friction μ = 0.5 (LAMMPS gran/hooke/history's model).
+    LinearFriction,
+    /// Linear spring, frictionless, cohesionless: the cheapest scene.
+    LinearFrictionless,
+}
+
+impl BenchLaw {
+    /// The contact law.
+    pub fn law(self) -> ContactLaw {
+        let friction = Some(CoulombFriction {
+            kt: 2e4,
+            gamma_t: 0.0,
+            mu_s: 0.5,
+            mu_d: 0.5,
+            load: FrictionLoad::NetPlusAdhesion,
+        });
+        let luding = |kc| NormalModel::Luding(LudingNormal::new(5e4, 1e5, kc, 0.1, None));
+        let linear = NormalModel::Linear(LinearNormal { k: 1e5, gamma: 0.1 });
+        match self {
+            BenchLaw::LudingFriction => ContactLaw {
+                normal: luding(0.0),
+                friction,
+            },
+            BenchLaw::LudingCohesionFriction => ContactLaw {
+                normal: luding(5e4),
+                friction,
+            },
+            BenchLaw::LinearFriction => ContactLaw {
+                normal: linear,
+                friction,
+            },
+            BenchLaw::LinearFrictionless => ContactLaw {
+                normal: linear,
+                friction: None,
+            },
+        }
+    }
+}
+
+/// Four walls around the box `[0, size.x] × [0, size.y]`.
+pub fn box_walls(size: DVec2, law: ContactLaw) -> Vec<Wall> {
+    vec![
+        Wall::new("left", DVec2::ZERO, DVec2::X, law),
+        Wall::new("right", DVec2::new(size.x, 0.0), -DVec2::X, law),
+        Wall::new("bottom", DVec2::ZERO, DVec2::Y, law),
+        Wall::new("top", DVec2::new(0.0, size.y), -DVec2::Y, law),
+    ]
+}
+
+fn settings() -> Settings {
+    Settings {
+        dt: DT,
+        gravity: DVec2::ZERO,
+        skin: 0.3 * RADII[0],
+        max_overlap: 0.2,
+        suggested_dt: DT / 2.0,
+    }
+}
+
+/// A jammed packing of `n` disks in a box, returned with the box size (m). Packings up to
+/// 4000 disks are made by compressing a random gas with two walls moving in at 2 m/s until
+/// the area fraction is 0.85 and letting it relax; larger ones tile such a packing. The result
+/// is cached in the system's temporary folder (it costs seconds to make).
+pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
+    if n <= MAX_TILE {
+        return compressed_tile(n, seed);
+    }
+    let k = (n as f64 / 2000.0).sqrt().ceil() as usize;
+    let tile_n = (n as f64 / (k * k) as f64).round() as usize;
+    let (tile, size) = compressed_tile(tile_n, seed);
+    let mut out = Particles::default();
+    for ty in 0..k {
+        for tx in 0..k {
+            let shift = DVec2::new(tx as f64 * size.x, ty as f64 * size.y);
+            for i in 0..tile.len() {
+                out.push(
+                    tile.pos[i] + shift,
+                    tile.vel[i],
+                    tile.omega[i],
+                    tile.radius[i],
+                    tile.mass[i],
+                );
+            }
+        }
+    }
+    (out, size * k as f64)
+}
+
+fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
+    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v1.csv"));
+    if let Some(found) = read_cache(&cache) {
+        return found;
+    }
+    let mean_a2 = (RADII[0] * RADII[0] + RADII[0] * RADII[1] + RADII[1] * RADII[1]) / 3.0;
+    let side = (n as f64 * std::f64::consts::PI * mean_a2 / 0.4).sqrt();
+    let (pos, rad) =
+        generate::random_disks(n, RADII[0], RADII[1], DVec2::ZERO, DVec2::splat(side), seed)
+            .expect("a box at area fraction 0.4 holds the disks");
+    let mut p = Particles::default();
+    for (x, a) in pos.into_iter().zip(rad) {
+        p.push(
+            x,
+            DVec2::ZERO,
+            0.0,
+            a,
+            DENSITY * std::f64::consts::PI * a * a,
+        );
+    }
+    let area = p.total_area();
+    let law = ContactLaw {
+        normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 0.0, 0.1, None)),
+        friction: None,
+    };
+    let speed = 2.0;
+    let mut walls = box_walls(DVec2::splat(side), law);
+    walls[1].control = WallControl::Velocity { velocity: speed };
+    walls[3].control = WallControl::Velocity { velocity: speed };
+    let mut world = World::new(p, walls, law, settings());
+    let size = |w: &World| DVec2::new(w.walls[1].point().x, w.walls[3].point().y);
+    while area / size(&world).element_product() < AREA_FRACTION {
+        world
+            .step()
+            .expect("the compression of the benchmark packing runs");
+    }
+    world.set_wall_control(1, WallControl::Fixed);
+    world.set_wall_control(3, WallControl::Fixed);
+    world.run(20_000).expect("the benchmark packing relaxes");
+    let s = size(&world);
+    let mut p = world.particles;
+    p.vel.iter_mut().for_each(|v| *v = DVec2::ZERO);
+    p.omega.iter_mut().for_each(|w| *w = 0.0);
+    write_cache(&cache, &p, s);
+    (p, s)
+}
+
+fn read_cache(path: &std::path::Path) -> Option<(Particles, DVec2)> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut lines = text.lines();
+    let head: Vec<f64> = lines
+        .next()?
+        .split(',')
+        .map(|v| v.parse().ok())
+        .collect::<Option<_>>()?;
+    let mut p = Particles::default();
+    for l in lines {
+        let v: Vec<f64> = l
+            .split(',')
+            .map(|v| v.parse().ok())
+            .collect::<Option<_>>()?;
+        p.push(DVec2::new(v[0], v[1]), DVec2::ZERO, 0.0, v[2], v[3]);
+    }
+    Some((p, DVec2::new(head[0], head[1])))
+}
+
+fn write_cache(path: &std::path::Path, p: &Particles, size: DVec2) {
+    let mut s = format!("{:e},{:e}\n", size.x, size.y);
+    for i in 0..p.len() {
+        s += &format!(
+            "{:e},{:e},{:e},{:e}\n",
+            p.pos[i].x, p.pos[i].y, p.radius[i], p.mass[i]
+        );
+    }
+    let tmp = path.with_extension("tmp");
+    if std::fs::write(&tmp, s).is_ok() {
+        let _ = std::fs::rename(tmp, path);
+    }
+}
+
+/// The benchmark world: the jammed packing of `n` disks between fixed walls, with `law`.
+pub fn bench_world(n: usize, law: BenchLaw) -> World {
+    let (p, size) = jammed_packing(n, 1);
+    let law = law.law();
+    World::new(p, box_walls(size, law), law, settings())
+}
+
+/// Result of one timing.
+#[derive(Clone, Debug)]
+pub struct Timing {
+    /// Particles.
+    pub particles: usize,
+    /// Steps timed.
+    pub steps: u64,
+    /// Threads used.
+    pub threads: usize,
+    /// Wall time per particle-step, ns.
+    pub ns_per_particle_step: f64,
+    /// Touching pairs per particle at the end (half the coordination number).
+    pub contacts_per_particle: f64,
+    /// Neighbour-list builds during the timing.
+    pub neighbour_builds: u64,
+}
+
+/// Times `steps` steps of `world` (after `steps/10` warm-up steps) on the current rayon pool.
+pub fn time_steps(world: &mut World, steps: u64) -> Timing {
+    world
+        .run(steps / 10)
+        .expect("the benchmark scene is stable");
+    let builds = world.neighbour_builds;
+    let start = Instant::now();
+    world.run(steps).expect("the benchmark scene is stable");
+    let elapsed = start.elapsed().as_secs_f64();
+    Timing {
+        particles: world.particles.len(),
+        steps,
+        threads: rayon::current_num_threads(),
+        ns_per_particle_step: elapsed * 1e9 / (steps as f64 * world.particles.len() as f64),
+        contacts_per_particle: world.contact_count() as f64 / world.particles.len() as f64,
+        neighbour_builds: world.neighbour_builds - builds,
+    }
+}

@@ -1,0 +1,358 @@
+//! The `dem` command line: `check`, `run`, `bench`.
+//!
+//! Exit codes: 0 done; 1 I/O or internal error; 2 bad input (scenario or arguments);
+//! 3 the simulation blew up (with a diagnosis); 130 interrupted by Ctrl-C (outputs flushed).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+use crate::bench::{self, BenchLaw};
+use crate::contact::NormalModel;
+use crate::diagnostics::Diagnosis;
+use crate::output::{self, SeriesWriter};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::timestep;
+use crate::walls;
+
+/// Energy may not grow by more than this fraction of the energy scale beyond the work put in.
+const ENERGY_TOLERANCE: f64 = 0.05;
+
+/// 2D DEM for cohesive, frictional powders (Luding's contact law).
+#[derive(Debug, Parser)]
+#[command(name = "dem", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Validate a scenario and print what matters before a long run.
+    Check {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+    },
+    /// Run a scenario headless and write series.csv and final.csv.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output folder (created).
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Worker threads (default: all cores). Results are bit-identical for any number.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Time the step on a jammed packing; prints ns per particle-step.
+    Bench {
+        /// Particle counts (comma separated).
+        #[arg(long, value_delimiter = ',', default_value = "1950,50000")]
+        n: Vec<usize>,
+        /// Thread counts (comma separated).
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Steps to time (per measurement; scaled down for large N to keep runs short).
+        #[arg(long, default_value_t = 20_000)]
+        steps: u64,
+        /// Contact laws (comma separated).
+        #[arg(long, value_delimiter = ',', default_value = "luding-friction")]
+        law: Vec<BenchLaw>,
+    },
+}
+
+/// Parses the command line and runs it.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Runs a parsed command line: the table of contents of the program.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Check { scenario } => match Scenario::load(&scenario) {
+            Ok(s) => {
+                print!("{}", check_report(&s));
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(e) => Ok(bad_input(&e)),
+        },
+        Command::Run {
+            scenario,
+            out,
+            threads,
+        } => {
+            let scenario = match Scenario::load(&scenario) {
+                Ok(s) => s,
+                Err(e) => return Ok(bad_input(&e)),
+            };
+            let pool = thread_pool(threads)?;
+            pool.install(|| run_headless(&scenario, &out))
+        }
+        Command::Bench {
+            n,
+            threads,
+            steps,
+            law,
+        } => {
+            run_bench(&n, &threads, steps, &law)?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn bad_input(e: &ScenarioError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
+fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        b = b.num_threads(t);
+    }
+    b.build().context("cannot start the worker threads")
+}
+
+/// What `dem check` prints.
+pub fn check_report(s: &Scenario) -> String {
+    use std::fmt::Write;
+    let p = &s.particles;
+    let mut r = String::new();
+    let _ = writeln!(
+        r,
+        "scenario      {}{}",
+        s.path.display(),
+        if s.spec.title.is_empty() {
+            String::new()
+        } else {
+            format!(" — {}", s.spec.title)
+        }
+    );
+    let _ = writeln!(r, "particles     {}", p.len());
+    let _ = writeln!(r, "total mass    {:.6e} kg", p.total_mass());
+    match walls::enclosed_box(&s.walls) {
+        Some((lo, hi)) => {
+            let area = (hi - lo).element_product();
+            let _ = writeln!(
+                r,
+                "area fraction {:.4}  (Σπa² = {:.4e} m² in the wall box {:.4e} × {:.4e} m)",
+                p.total_area() / area,
+                p.total_area(),
+                hi.x - lo.x,
+                hi.y - lo.y
+            );
+        }
+        None => {
+            let _ = writeln!(
+                r,
+                "area fraction n/a (the walls do not enclose a box); Σπa² = {:.4e} m²",
+                p.total_area()
+            );
+        }
+    }
+    let law = match s.law.normal {
+        NormalModel::Linear(l) => format!("linear, k = {:e} N/m, γn = {} kg/s", l.k, l.gamma),
+        NormalModel::Luding(l) => format!(
+            "Luding, k1 = {:e}, k2 = {:e}, kc = {:e} N/m, γn = {} kg/s{}",
+            l.k1,
+            l.k2,
+            l.kc,
+            l.gamma,
+            l.phi_f
+                .map(|f| format!(", φf = {f} (k2 grows with δmax, capped)"))
+                .unwrap_or_default()
+        ),
+    };
+    let _ = writeln!(r, "normal law    {law}");
+    match s.law.friction {
+        Some(f) => {
+            let _ = writeln!(
+                r,
+                "friction      μs = {}, μd = {}, kt = {:e} N/m, γt = {} kg/s, load {:?}",
+                f.mu_s, f.mu_d, f.kt, f.gamma_t, f.load
+            );
+        }
+        None => {
+            let _ = writeln!(r, "friction      none (frictionless: no tangential work)");
+        }
+    }
+    // Smallest and largest pair.
+    let mut idx: Vec<usize> = (0..p.len()).collect();
+    idx.sort_by(|&a, &b| p.mass[a].total_cmp(&p.mass[b]));
+    let pairs: Vec<(&str, usize, usize)> = if p.len() >= 2 {
+        vec![
+            ("smallest", idx[0], idx[1]),
+            ("largest", idx[p.len() - 1], idx[p.len() - 2]),
+        ]
+    } else {
+        vec![("single (wall)", idx[0], idx[0])]
+    };
+    for (name, a, b) in pairs {
+        let (m12, a12) = if a == b {
+            (p.mass[a], 2.0 * p.radius[a])
+        } else {
+            (
+                p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]),
+                crate::contact::reduced_radius(p.radius[a], p.radius[b]),
+            )
+        };
+        let text = match s.law.normal {
+            NormalModel::Linear(l) => match timestep::linear_collision(l.k, l.gamma, m12) {
+                Some((tc, e)) => format!("t_c = {tc:.4e} s, e_n = {e:.4}"),
+                None => "overdamped: no rebound".into(),
+            },
+            NormalModel::Luding(_) => {
+                let (tc, e) = timestep::simulate_collision(&s.law.normal, m12, a12, 0.1);
+                format!("t_c = {tc:.4e} s, e_n = {e:.4} (at 0.1 m/s impact)")
+            }
+        };
+        let _ = writeln!(r, "{name:<13} pair m12 = {m12:.4e} kg: {text}");
+    }
+    let _ = writeln!(
+        r,
+        "time step     dt = {:.4e} s{}; stability bound {:.4e} s (margin ×{:.1}); t_c(k2, smallest pair) / dt = {:.1}",
+        s.dt,
+        if s.dt_auto { " (auto = t_c/50)" } else { "" },
+        s.dt_critical,
+        s.dt_critical / s.dt,
+        s.collision_time / s.dt
+    );
+    let _ = writeln!(
+        r,
+        "run           {} steps ({} s), a series row every {} steps",
+        s.steps,
+        s.steps as f64 * s.dt,
+        s.output_every
+    );
+    r
+}
+
+/// Why a run ended.
+enum End {
+    Done,
+    Interrupted,
+    BlewUp(Diagnosis),
+}
+
+fn run_headless(s: &Scenario, out: &Path) -> anyhow::Result<ExitCode> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    if s.dt_auto {
+        eprintln!(
+            "dt = \"auto\": {:.4e} s (collision time {:.4e} s / 50)",
+            s.dt, s.collision_time
+        );
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C while we flush should not be swallowed silently; ignore install errors
+        // (a handler may already exist when run inside a test harness).
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let mut world = s.world();
+    let series_path = out.join("series.csv");
+    let mut series = SeriesWriter::create(&series_path, &world)
+        .with_context(|| format!("cannot write {}", series_path.display()))?;
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(s.steps),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let end = loop {
+        match world.check_health(ENERGY_TOLERANCE) {
+            Ok(e) => series.row(&world, &e).context("cannot write series.csv")?,
+            Err(d) => break End::BlewUp(d),
+        }
+        if world.step >= s.steps {
+            break End::Done;
+        }
+        if stop.load(Ordering::SeqCst) {
+            break End::Interrupted;
+        }
+        let chunk = s.output_every.min(s.steps - world.step);
+        if let Err(d) = world.run(chunk) {
+            break End::BlewUp(d);
+        }
+        bar.set_position(world.step);
+    };
+    bar.finish_and_clear();
+    let final_path = out.join("final.csv");
+    output::write_final(&final_path, &world)
+        .with_context(|| format!("cannot write {}", final_path.display()))?;
+    match end {
+        End::Done => {
+            eprintln!(
+                "done: {} steps, {} s simulated; wrote {} and {}",
+                world.step,
+                world.time,
+                series_path.display(),
+                final_path.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        End::Interrupted => {
+            eprintln!(
+                "interrupted at step {}: {} and {} are complete up to here",
+                world.step,
+                series_path.display(),
+                final_path.display()
+            );
+            Ok(ExitCode::from(130))
+        }
+        End::BlewUp(d) => {
+            eprintln!(
+                "error: {d}\n  the state at the stop is in {}",
+                final_path.display()
+            );
+            Ok(ExitCode::from(3))
+        }
+    }
+}
+
+fn run_bench(ns: &[usize], threads: &[usize], steps: u64, laws: &[BenchLaw]) -> anyhow::Result<()> {
+    println!(
+        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>10} {:>8}",
+        "law", "N", "threads", "steps", "ns/(p·step)", "contacts/p", "rebuilds"
+    );
+    for &law in laws {
+        for &n in ns {
+            // Keep each measurement to roughly 2·10⁸ particle-steps at most.
+            let steps = steps.min((2e8 / n as f64) as u64).max(100);
+            for &t in threads {
+                let pool = thread_pool(Some(t))?;
+                let timing = pool.install(|| {
+                    let mut world = bench::bench_world(n, law);
+                    bench::time_steps(&mut world, steps)
+                });
+                println!(
+                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>10.2} {:>8}",
+                    format!("{law:?}"),
+                    timing.particles,
+                    timing.threads,
+                    timing.steps,
+                    timing.ns_per_particle_step,
+                    timing.contacts_per_particle,
+                    timing.neighbour_builds
+                );
+            }
+        }
+    }
+    Ok(())
+}

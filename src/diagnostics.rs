@@ -1,0 +1,99 @@
+//! Blow-up detection: a run that goes wrong stops with a diagnosis (what, where, when, and what
+//! to change) instead of writing garbage.
+
+use std::fmt;
+
+/// What went wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Failure {
+    /// Two particles overlap by more than the allowed fraction of the smaller radius.
+    PairOverlap {
+        /// Particle ids.
+        i: u32,
+        /// Particle ids.
+        j: u32,
+        /// Overlap δ, m.
+        overlap: f64,
+        /// δ / min(a_i, a_j).
+        ratio: f64,
+    },
+    /// A particle overlaps a wall by more than the allowed fraction of its radius (or has
+    /// crossed it).
+    WallOverlap {
+        /// Particle id.
+        particle: u32,
+        /// Wall name.
+        wall: String,
+        /// Overlap δ, m.
+        overlap: f64,
+        /// δ / a.
+        ratio: f64,
+    },
+    /// A position or velocity became NaN or infinite.
+    NotFinite {
+        /// First particle with a non-finite state.
+        particle: u32,
+    },
+    /// The energy rose although nothing put it in.
+    EnergyGrowth {
+        /// Mechanical energy now minus at the start minus the work put in, J.
+        excess: f64,
+        /// The energy scale it is compared with, J.
+        scale: f64,
+    },
+}
+
+/// A failed run: the failure with the step, time and a suggested time step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnosis {
+    /// Step at which it was detected.
+    pub step: u64,
+    /// Simulation time, s.
+    pub time: f64,
+    /// What went wrong.
+    pub failure: Failure,
+    /// Overlap limit (fraction of the smaller radius) in force.
+    pub overlap_limit: f64,
+    /// The time step used, s.
+    pub dt: f64,
+    /// A time step that should be stable, s.
+    pub suggested_dt: f64,
+}
+
+impl fmt::Display for Diagnosis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "simulation stopped at step {} (t = {:.6e} s): ",
+            self.step, self.time
+        )?;
+        match &self.failure {
+            Failure::PairOverlap { i, j, overlap, ratio } => write!(
+                f,
+                "particles {i} and {j} overlap by {overlap:.3e} m = {ratio:.3} of the smaller radius (limit {})",
+                self.overlap_limit
+            )?,
+            Failure::WallOverlap { particle, wall, overlap, ratio } => write!(
+                f,
+                "particle {particle} overlaps wall '{wall}' by {overlap:.3e} m = {ratio:.3} of its radius (limit {})",
+                self.overlap_limit
+            )?,
+            Failure::NotFinite { particle } => {
+                write!(f, "particle {particle} has a non-finite position or velocity (NaN/inf)")?
+            }
+            Failure::EnergyGrowth { excess, scale } => write!(
+                f,
+                "the mechanical energy grew by {excess:.3e} J more than the walls and loads put in (energy scale {scale:.3e} J)"
+            )?,
+        }
+        write!(
+            f,
+            ".\n  fix: the time step {:.3e} s is probably too large for this contact stiffness; try dt = {:.3e} s \
+             (or dt = \"auto\"). If the loads are large, a stiffer contact (k2) or a lower pressure keeps overlaps small; \
+             the limit is simulation.max_overlap.",
+            self.dt, self.suggested_dt
+        )
+    }
+}
+
+impl std::error::Error for Diagnosis {}

@@ -1,0 +1,686 @@
+//! Scenarios: reading a TOML file, checking it, and building the [`World`] it describes.
+//!
+//! Loading is all-or-nothing: a scenario that would not run correctly (unknown key, missing
+//! field, non-physical parameter, a time step beyond the stability bound, particles overlapping
+//! at the start) gives a [`ScenarioError`] that names the file, the field and the fix.
+
+mod error;
+pub mod generate;
+pub mod spec;
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec2;
+
+pub use error::{line_of, ScenarioError};
+pub use spec::*;
+
+use crate::contact::{ContactLaw, CoulombFriction, LinearNormal, LudingNormal, NormalModel};
+use crate::neighbours;
+use crate::particles::Particles;
+use crate::timestep;
+use crate::walls::{Wall, WallControl, WallLength};
+use crate::world::{Settings, World};
+
+/// Default of `simulation.max_overlap`.
+pub const DEFAULT_MAX_OVERLAP: f64 = 0.2;
+/// Default skin as a fraction of the smallest radius.
+pub const DEFAULT_SKIN_FRACTION: f64 = 0.3;
+/// `dt = "auto"` is the collision time divided by this.
+pub const AUTO_DT_DIVISOR: f64 = 50.0;
+
+/// A checked scenario, ready to build a world from.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The file's text (kept for recordings and error lines).
+    pub text: String,
+    /// The parsed file.
+    pub spec: ScenarioSpec,
+    /// The particles it describes (generated ones included).
+    pub particles: Particles,
+    /// The walls.
+    pub walls: Vec<Wall>,
+    /// The particle–particle law.
+    pub law: ContactLaw,
+    /// The time step, s.
+    pub dt: f64,
+    /// True when `dt = "auto"`.
+    pub dt_auto: bool,
+    /// The stability bound of the time step, s.
+    pub dt_critical: f64,
+    /// The collision time of the stiffest spring and smallest pair mass, s.
+    pub collision_time: f64,
+    /// Steps to run.
+    pub steps: u64,
+    /// Steps between output rows.
+    pub output_every: u64,
+    /// World settings.
+    pub settings: Settings,
+}
+
+type Res<T> = Result<T, ScenarioError>;
+
+impl Scenario {
+    /// Reads and checks a scenario file.
+    pub fn load(path: impl AsRef<Path>) -> Res<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: path.to_path_buf(),
+            field: String::new(),
+            line: None,
+            problem: format!("cannot read the file: {e}"),
+            fix: "check the path; scenarios are TOML files, e.g. scenarios/biaxial.toml".into(),
+        })?;
+        Self::from_text(path, &text)
+    }
+
+    /// Parses and checks scenario text; `path` is used in messages only.
+    pub fn from_text(path: impl AsRef<Path>, text: &str) -> Res<Self> {
+        let cx = Ctx {
+            file: path.as_ref().to_path_buf(),
+            text: text.to_string(),
+        };
+        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| cx.parse_error(&e))?;
+        cx.build(spec)
+    }
+
+    /// A new world at t = 0.
+    pub fn world(&self) -> World {
+        World::new(
+            self.particles.clone(),
+            self.walls.clone(),
+            self.law,
+            self.settings.clone(),
+        )
+    }
+}
+
+struct Ctx {
+    file: PathBuf,
+    text: String,
+}
+
+impl Ctx {
+    fn err(
+        &self,
+        field: &str,
+        problem: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError {
+            file: self.file.clone(),
+            field: field.to_string(),
+            line: line_of(&self.text, field),
+            problem: problem.into(),
+            fix: fix.into(),
+        }
+    }
+
+    fn parse_error(&self, e: &toml::de::Error) -> ScenarioError {
+        let line = e.span().map(|s| {
+            self.text[..s.start.min(self.text.len())]
+                .matches('\n')
+                .count()
+                + 1
+        });
+        let msg = e.message().trim().to_string();
+        let quoted = msg.split('`').nth(1).unwrap_or("").to_string();
+        let table = line.map(|l| self.table_at(l)).unwrap_or_default();
+        let (field, fix) = if msg.starts_with("unknown field") {
+            (
+                join(&table, &quoted),
+                format!(
+                    "remove `{quoted}` or correct its spelling; {}",
+                    msg.split_once(", ")
+                        .map(|x| x.1)
+                        .unwrap_or("see README.md for the fields")
+                ),
+            )
+        } else if msg.starts_with("missing field") {
+            (
+                join(&table, &quoted),
+                format!("add `{quoted} = …` to the table (see README.md, scenario format)"),
+            )
+        } else if msg.starts_with("unknown variant") {
+            (
+                table.clone(),
+                format!(
+                    "use one of the allowed values: {}",
+                    msg.split_once(", ").map(|x| x.1).unwrap_or("")
+                ),
+            )
+        } else {
+            (table.clone(), "correct the TOML syntax or the value's type at that line (numbers need a digit before the decimal point, strings need quotes)".into())
+        };
+        ScenarioError {
+            file: self.file.clone(),
+            field,
+            line,
+            problem: msg,
+            fix,
+        }
+    }
+
+    /// The dotted table name in force at 1-based `line`.
+    fn table_at(&self, line: usize) -> String {
+        let mut table = String::new();
+        let mut counts: std::collections::HashMap<String, usize> = Default::default();
+        for raw in self.text.lines().take(line) {
+            let l = raw.split('#').next().unwrap_or("").trim();
+            if let Some(name) = l.strip_prefix("[[").and_then(|l| l.strip_suffix("]]")) {
+                let k = counts.entry(name.trim().to_string()).or_insert(0);
+                table = format!("{}[{k}]", name.trim());
+                *k += 1;
+            } else if let Some(name) = l.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+                table = name.trim().to_string();
+            }
+        }
+        table
+    }
+
+    fn positive(&self, field: &str, v: f64, what: &str) -> Res<f64> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(
+                field,
+                format!("{what} must be a positive number, got {v}"),
+                format!("set `{field}` to a value > 0 ({what})"),
+            ))
+        }
+    }
+
+    fn non_negative(&self, field: &str, v: f64, what: &str) -> Res<f64> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(
+                field,
+                format!("{what} must be zero or positive, got {v}"),
+                format!("set `{field}` to a value ≥ 0 ({what})"),
+            ))
+        }
+    }
+
+    fn require(&self, field: &str, v: Option<f64>, fix: &str) -> Res<f64> {
+        v.ok_or_else(|| {
+            self.err(
+                field,
+                format!("`{field}` is required here"),
+                fix.to_string(),
+            )
+        })
+    }
+
+    fn build(self, spec: ScenarioSpec) -> Res<Scenario> {
+        let law = self.contact_law(&spec.contact)?;
+        let sim = &spec.simulation;
+        let max_overlap = sim.max_overlap.unwrap_or(DEFAULT_MAX_OVERLAP);
+        if !(max_overlap > 0.0 && max_overlap <= 1.0) {
+            return Err(self.err(
+                "simulation.max_overlap",
+                format!("max_overlap must be in (0, 1], got {max_overlap}"),
+                "give the largest allowed overlap as a fraction of the smaller radius, e.g. 0.2",
+            ));
+        }
+        let particles = self.particles(&spec.particles)?;
+        let walls = self.walls(&spec.walls, &law)?;
+        self.check_initial_overlaps(&particles, &walls, max_overlap)?;
+
+        // Time step: the stiffest spring and the smallest pair mass bound it.
+        let mut masses = particles.mass.clone();
+        masses.sort_by(f64::total_cmp);
+        let m12_min = if masses.len() >= 2 {
+            masses[0] * masses[1] / (masses[0] + masses[1])
+        } else {
+            masses[0]
+        };
+        let k = law.normal.stiffest();
+        let gamma = law.normal.damping();
+        let collision_time = timestep::linear_collision(k, gamma, m12_min)
+            .map(|(tc, _)| tc)
+            .unwrap_or(std::f64::consts::PI * (m12_min / k).sqrt());
+        let mut dt_critical = timestep::critical_dt(k, gamma, m12_min);
+        if let Some(f) = law.friction.filter(|f| f.kt > 0.0) {
+            dt_critical = dt_critical.min(timestep::critical_dt(
+                f.kt,
+                f.gamma_t,
+                timestep::tangential_effective_mass(m12_min),
+            ));
+        }
+        let (dt, dt_auto) = match &sim.dt {
+            TimeStepSpec::Seconds(dt) => (
+                self.positive("simulation.dt", *dt, "the time step in seconds")?,
+                false,
+            ),
+            TimeStepSpec::Keyword(k) if k == "auto" => (collision_time / AUTO_DT_DIVISOR, true),
+            TimeStepSpec::Keyword(k) => {
+                return Err(self.err(
+                    "simulation.dt",
+                    format!("dt = \"{k}\" is neither a number nor \"auto\""),
+                    "write dt = 2e-7 (seconds) or dt = \"auto\" (collision time / 50)",
+                ))
+            }
+        };
+        if dt >= dt_critical {
+            return Err(self.err(
+                "simulation.dt",
+                format!(
+                    "dt = {dt:.4e} s is beyond the stability bound {dt_critical:.4e} s of the stiffest contact \
+                     (k = {k:.4e} N/m on the smallest pair mass {m12_min:.4e} kg; ω·dt must stay below 2(√(1+ζ²) − ζ))"
+                ),
+                format!(
+                    "use dt = \"auto\" ({:.4e} s, the collision time / 50) or any dt well below {dt_critical:.4e} s",
+                    collision_time / AUTO_DT_DIVISOR
+                ),
+            ));
+        }
+        let duration = self.positive(
+            "simulation.duration",
+            sim.duration,
+            "the simulated time in seconds",
+        )?;
+        let interval = self.positive(
+            "simulation.output_interval",
+            sim.output_interval,
+            "the time between output rows in seconds",
+        )?;
+        let gravity = DVec2::from(sim.gravity);
+        if !gravity.is_finite() {
+            return Err(self.err(
+                "simulation.gravity",
+                "gravity must be finite",
+                "e.g. gravity = [0.0, -9.81]",
+            ));
+        }
+        let a_min = particles
+            .radius
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let skin = match sim.skin {
+            Some(s) => self.positive("simulation.skin", s, "the Verlet skin in metres")?,
+            None => DEFAULT_SKIN_FRACTION * a_min,
+        };
+        let steps = (duration / dt).round().max(1.0) as u64;
+        let output_every = ((interval / dt).round() as u64).max(1);
+        let settings = Settings {
+            dt,
+            gravity,
+            skin,
+            max_overlap,
+            suggested_dt: collision_time / AUTO_DT_DIVISOR,
+        };
+        Ok(Scenario {
+            path: self.file.clone(),
+            text: self.text.clone(),
+            spec,
+            particles,
+            walls,
+            law,
+            dt,
+            dt_auto,
+            dt_critical,
+            collision_time,
+            steps,
+            output_every,
+            settings,
+        })
+    }
+
+    fn contact_law(&self, c: &ContactSpec) -> Res<ContactLaw> {
+        let gamma = self.non_negative(
+            "contact.gamma_n",
+            c.gamma_n.unwrap_or(0.0),
+            "the normal dashpot in kg/s",
+        )?;
+        let normal = match c.law {
+            LawKind::Linear => {
+                for (name, v) in [("k1", c.k1), ("k2", c.k2), ("kc", c.kc), ("phi_f", c.phi_f)] {
+                    if v.is_some() {
+                        return Err(self.err(&format!("contact.{name}"), format!("`{name}` belongs to Luding's law, but law = \"linear\""), "set law = \"luding\" to use k1, k2, kc, phi_f, or remove the field and give the linear stiffness `k`"));
+                    }
+                }
+                let k = self.require(
+                    "contact.k",
+                    c.k,
+                    "the linear law needs its stiffness: add k = 1e5 (N/m) to [contact]",
+                )?;
+                NormalModel::Linear(LinearNormal {
+                    k: self.positive("contact.k", k, "the spring stiffness in N/m")?,
+                    gamma,
+                })
+            }
+            LawKind::Luding => {
+                if c.k.is_some() {
+                    return Err(self.err(
+                        "contact.k",
+                        "`k` belongs to the linear law, but law = \"luding\"",
+                        "give k1 (loading) and k2 (unloading) instead, or set law = \"linear\"",
+                    ));
+                }
+                let k1 = self.require(
+                    "contact.k1",
+                    c.k1,
+                    "Luding's law needs the loading stiffness: add k1 = 5e4 (N/m) to [contact]",
+                )?;
+                let k2 = self.require(
+                    "contact.k2",
+                    c.k2,
+                    "Luding's law needs the unloading stiffness: add k2 = 1e5 (N/m) to [contact]",
+                )?;
+                let k1 = self.positive("contact.k1", k1, "the loading stiffness in N/m")?;
+                let k2 = self.positive("contact.k2", k2, "the un-/reloading stiffness in N/m")?;
+                if k1 > k2 {
+                    return Err(self.err("contact.k1", format!("k1 = {k1:e} N/m is larger than k2 = {k2:e} N/m"), "Luding's law needs k1 ≤ k2 (plastic loading is softer than elastic unloading): swap them or lower k1; k1 = k2 is a purely elastic contact"));
+                }
+                let kc = self.non_negative(
+                    "contact.kc",
+                    c.kc.unwrap_or(0.0),
+                    "the cohesive stiffness in N/m",
+                )?;
+                if let Some(phi) = c.phi_f {
+                    if !(phi > 0.0 && phi <= 1.0) {
+                        return Err(self.err("contact.phi_f", format!("phi_f = {phi} is outside (0, 1]"), "phi_f is the plastic-flow depth relative to a12, typically 0.05; remove it for a constant k2"));
+                    }
+                    if k1 == k2 {
+                        return Err(self.err(
+                            "contact.phi_f",
+                            "phi_f needs k1 < k2 (with k1 = k2 there is no plastic range to limit)",
+                            "remove phi_f, or set k1 < k2",
+                        ));
+                    }
+                }
+                NormalModel::Luding(LudingNormal::new(k1, k2, kc, gamma, c.phi_f))
+            }
+        };
+        let (mu_s, mu_d, mu_field) = match (c.mu, c.mu_s, c.mu_d) {
+            (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
+                return Err(self.err(
+                    "contact.mu",
+                    "`mu` and `mu_s`/`mu_d` are both set",
+                    "give either mu (μs = μd) or both mu_s and mu_d",
+                ))
+            }
+            (Some(mu), None, None) => (mu, mu, "contact.mu"),
+            (None, Some(s), Some(d)) => (s, d, "contact.mu_s"),
+            (None, Some(_), None) => {
+                return Err(self.err(
+                    "contact.mu_d",
+                    "mu_s is set without mu_d",
+                    "add mu_d (≤ mu_s), or use mu for μs = μd",
+                ))
+            }
+            (None, None, Some(_)) => {
+                return Err(self.err(
+                    "contact.mu_s",
+                    "mu_d is set without mu_s",
+                    "add mu_s (≥ mu_d), or use mu for μs = μd",
+                ))
+            }
+            (None, None, None) => (0.0, 0.0, "contact.mu"),
+        };
+        self.non_negative(mu_field, mu_s, "the static friction coefficient")?;
+        self.non_negative("contact.mu_d", mu_d, "the dynamic friction coefficient")?;
+        if mu_d > mu_s {
+            return Err(self.err(
+                "contact.mu_d",
+                format!("mu_d = {mu_d} is larger than mu_s = {mu_s}"),
+                "dynamic friction cannot exceed static friction: set mu_d ≤ mu_s (or mu for both)",
+            ));
+        }
+        let gamma_t = self.non_negative(
+            "contact.gamma_t",
+            c.gamma_t.unwrap_or(0.0),
+            "the tangential dashpot in kg/s",
+        )?;
+        let friction = if mu_s > 0.0 {
+            let kt = self.require("contact.kt", c.kt, "friction (mu > 0) needs a tangential spring: add kt (N/m) to [contact], e.g. kt = 0.2·k2 as in Luding (2008), or kt = 0 for viscous friction with gamma_t > 0")?;
+            let kt = self.non_negative("contact.kt", kt, "the tangential stiffness in N/m")?;
+            if kt == 0.0 && gamma_t == 0.0 {
+                return Err(self.err(
+                    "contact.kt",
+                    "kt = 0 and gamma_t = 0: friction is on but no tangential force can arise",
+                    "set kt > 0 (a tangential spring, e.g. 0.2·k2) or gamma_t > 0",
+                ));
+            }
+            Some(CoulombFriction {
+                kt,
+                gamma_t,
+                mu_s,
+                mu_d,
+                load: c.friction_load.unwrap_or_default(),
+            })
+        } else {
+            if let Some(kt) = c.kt {
+                self.non_negative("contact.kt", kt, "the tangential stiffness in N/m")?;
+            }
+            None
+        };
+        Ok(ContactLaw { normal, friction })
+    }
+
+    fn particles(&self, p: &ParticlesSpec) -> Res<Particles> {
+        let density = match p.density {
+            Some(d) => Some(self.positive("particles.density", d, "the areal density in kg/m²")?),
+            None => None,
+        };
+        let mut out = Particles::default();
+        match (&p.generate, p.list.is_empty()) {
+            (Some(_), false) => return Err(self.err("particles.generate", "both `particles.list` and `particles.generate` are given", "use one of them")),
+            (None, true) => return Err(self.err("particles", "no particles: neither `[[particles.list]]` nor `[particles.generate]` is given", "add [particles.generate] with count, radius, seed, region, or [[particles.list]] entries")),
+            (None, false) => {
+                for (k, q) in p.list.iter().enumerate() {
+                    let f = |name: &str| format!("particles.list[{k}].{name}");
+                    for (name, v) in [("x", q.x), ("y", q.y), ("vx", q.vx), ("vy", q.vy), ("omega", q.omega)] {
+                        if !v.is_finite() {
+                            return Err(self.err(&f(name), format!("{name} must be finite, got {v}"), "give a finite number"));
+                        }
+                    }
+                    let a = self.positive(&f("radius"), q.radius, "the radius in metres")?;
+                    let m = match (q.mass, density) {
+                        (Some(m), _) => self.positive(&f("mass"), m, "the mass in kg")?,
+                        (None, Some(rho)) => rho * std::f64::consts::PI * a * a,
+                        (None, None) => return Err(self.err(&f("mass"), format!("particle {k} has no mass and `particles.density` is not set"), "set particles.density (kg/m², mass = ρπa²) or give this particle a mass")),
+                    };
+                    out.push(DVec2::new(q.x, q.y), DVec2::new(q.vx, q.vy), q.omega, a, m);
+                }
+            }
+            (Some(g), true) => {
+                let rho = density.ok_or_else(|| self.err("particles.density", "generated particles need `particles.density`", "add density = … (kg/m²) to [particles]; the paper's 1950 disks of 0.02 kg total have ρ ≈ 3.0 kg/m²"))?;
+                if g.count == 0 {
+                    return Err(self.err("particles.generate.count", "count = 0", "generate at least one particle"));
+                }
+                let r0 = self.positive("particles.generate.radius", g.radius[0], "the smallest radius in metres")?;
+                let r1 = self.positive("particles.generate.radius", g.radius[1], "the largest radius in metres")?;
+                if r0 > r1 {
+                    return Err(self.err("particles.generate.radius", format!("radius = [{r0}, {r1}] is not [min, max]"), "write the smaller radius first"));
+                }
+                let [x0, y0, x1, y1] = g.region;
+                if !(x1 > x0 && y1 > y0) || !g.region.iter().all(|v| v.is_finite()) {
+                    return Err(self.err("particles.generate.region", format!("region {:?} is not [xmin, ymin, xmax, ymax] with xmax > xmin, ymax > ymin", g.region), "give the region as [xmin, ymin, xmax, ymax] in metres"));
+                }
+                let speed = self.non_negative("particles.generate.speed", g.speed, "the speed in m/s")?;
+                let (pos, rad) = generate::random_disks(g.count, r0, r1, DVec2::new(x0, y0), DVec2::new(x1, y1), g.seed).map_err(|placed| {
+                    let area = (x1 - x0) * (y1 - y0);
+                    let mean_a2 = (r0 * r0 + r0 * r1 + r1 * r1) / 3.0;
+                    let fraction = g.count as f64 * std::f64::consts::PI * mean_a2 / area;
+                    self.err("particles.generate.region", format!("only {placed} of {} particles fit without overlap (the disks would cover {:.2} of the region; random placement stops near 0.5)", g.count, fraction), format!("enlarge the region (to at least {:.3e} m² for an area fraction of 0.4) or generate fewer particles; compress them afterwards with walls", g.count as f64 * std::f64::consts::PI * mean_a2 / 0.4))
+                })?;
+                let mut rng = generate::Rng::new(g.seed ^ 0xA5A5_A5A5);
+                for (x, a) in pos.into_iter().zip(rad) {
+                    let phi = rng.range(0.0, std::f64::consts::TAU);
+                    let v = speed * DVec2::new(phi.cos(), phi.sin());
+                    out.push(x, v, 0.0, a, rho * std::f64::consts::PI * a * a);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    fn walls(&self, specs: &[WallSpec], law: &ContactLaw) -> Res<Vec<Wall>> {
+        let mut walls: Vec<Wall> = Vec::new();
+        for (k, w) in specs.iter().enumerate() {
+            let f = |name: &str| format!("walls[{k}].{name}");
+            if w.name.is_empty()
+                || !w
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            {
+                return Err(self.err(
+                    &f("name"),
+                    format!(
+                        "wall name \"{}\" is empty or has characters other than letters, digits, _",
+                        w.name
+                    ),
+                    "name walls like left, right, bottom, top (the names become CSV columns)",
+                ));
+            }
+            if specs[..k].iter().any(|o| o.name == w.name) {
+                return Err(self.err(
+                    &f("name"),
+                    format!("two walls are named \"{}\"", w.name),
+                    "give each wall its own name",
+                ));
+            }
+            let n = DVec2::from(w.normal);
+            if !(n.is_finite() && n.length() > 0.0) {
+                return Err(self.err(
+                    &f("normal"),
+                    "the normal is zero or not finite",
+                    "give the unit normal pointing into the domain, e.g. [0.0, 1.0] for a floor",
+                ));
+            }
+            let p = DVec2::from(w.point);
+            if !p.is_finite() {
+                return Err(self.err(
+                    &f("point"),
+                    "the point is not finite",
+                    "give a point of the wall line in metres",
+                ));
+            }
+            let mut wall_law = *law;
+            if !w.friction {
+                wall_law.friction = None;
+            }
+            if !w.cohesion {
+                wall_law.normal = wall_law.normal.without_cohesion();
+            }
+            let m = |name: &str| format!("walls[{k}].motion.{name}");
+            let control = match &w.motion {
+                MotionSpec::Fixed => WallControl::Fixed,
+                MotionSpec::Velocity { velocity } => {
+                    if !velocity.is_finite() {
+                        return Err(self.err(
+                            &m("velocity"),
+                            "velocity must be finite",
+                            "give the wall speed in m/s",
+                        ));
+                    }
+                    WallControl::Velocity {
+                        velocity: *velocity,
+                    }
+                }
+                MotionSpec::Cosine {
+                    travel,
+                    period,
+                    start,
+                } => {
+                    if !travel.is_finite() {
+                        return Err(self.err(
+                            &m("travel"),
+                            "travel must be finite",
+                            "give the total travel in metres (positive into the domain)",
+                        ));
+                    }
+                    WallControl::Cosine {
+                        travel: *travel,
+                        period: self.positive(&m("period"), *period, "the period T in seconds")?,
+                        start: self.non_negative(
+                            &m("start"),
+                            *start,
+                            "the start time in seconds",
+                        )?,
+                    }
+                }
+                MotionSpec::Stress {
+                    pressure,
+                    mass,
+                    damping,
+                    length,
+                    length_between,
+                } => {
+                    let length = match (length, length_between) {
+                        (Some(l), None) => WallLength::Fixed(self.positive(&m("length"), *l, "the wall length in metres")?),
+                        (None, Some([a, b])) => {
+                            let find = |name: &String| specs.iter().position(|o| &o.name == name);
+                            match (find(a), find(b)) {
+                                (Some(ia), Some(ib)) if ia != k && ib != k && ia != ib => {
+                                    let (na, nb) = (DVec2::from(specs[ia].normal).normalize(), DVec2::from(specs[ib].normal).normalize());
+                                    if na.dot(nb) > -0.999_999 {
+                                        return Err(self.err(&m("length_between"), format!("walls \"{a}\" and \"{b}\" are not parallel and facing each other"), "name two opposite walls, e.g. length_between = [\"bottom\", \"top\"]"));
+                                    }
+                                    WallLength::Between(ia, ib)
+                                }
+                                _ => return Err(self.err(&m("length_between"), format!("length_between = [\"{a}\", \"{b}\"] must name two other walls of this scenario"), "name two opposite walls, e.g. [\"bottom\", \"top\"]")),
+                            }
+                        }
+                        _ => return Err(self.err(&m("length"), "a stress-controlled wall needs exactly one of `length` (m) and `length_between` (two wall names)", "add length_between = [\"bottom\", \"top\"] (the pressure then acts on the current box height), or length = … in metres")),
+                    };
+                    WallControl::Stress {
+                        pressure: self.non_negative(
+                            &m("pressure"),
+                            *pressure,
+                            "the pressure in N/m",
+                        )?,
+                        mass: self.positive(&m("mass"), *mass, "the wall mass in kg")?,
+                        damping: self.non_negative(
+                            &m("damping"),
+                            *damping,
+                            "the wall damping in kg/s",
+                        )?,
+                        length,
+                    }
+                }
+            };
+            walls.push(Wall::new(&w.name, p, n, wall_law).with_control(control));
+        }
+        Ok(walls)
+    }
+
+    fn check_initial_overlaps(&self, p: &Particles, walls: &[Wall], limit: f64) -> Res<()> {
+        for [i, j] in neighbours::candidate_pairs(&p.pos, &p.radius, 0.0) {
+            let (i, j) = (i as usize, j as usize);
+            let delta = p.radius[i] + p.radius[j] - (p.pos[i] - p.pos[j]).length();
+            let ratio = delta / p.radius[i].min(p.radius[j]);
+            if ratio > limit {
+                let field = if self.text.contains("[[particles.list]]") {
+                    format!("particles.list[{j}]")
+                } else {
+                    "particles".into()
+                };
+                return Err(self.err(&field, format!("particles {i} and {j} overlap by {delta:.3e} m = {ratio:.3} of the smaller radius at the start (limit simulation.max_overlap = {limit})"), "move them apart (the centres must be at least a_i + a_j apart), or raise simulation.max_overlap if the overlap is intended"));
+            }
+        }
+        for (k, w) in walls.iter().enumerate() {
+            for i in 0..p.len() {
+                let delta = p.radius[i] - w.distance(p.pos[i]);
+                if delta > limit * p.radius[i] {
+                    return Err(self.err(&format!("walls[{k}].point"), format!("particle {i} overlaps wall \"{}\" by {delta:.3e} m = {:.3} of its radius at the start (or lies behind it)", w.name, delta / p.radius[i]), "move the wall or the particles; the wall's normal must point into the domain where the particles are"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn join(table: &str, key: &str) -> String {
+    match (table.is_empty(), key.is_empty()) {
+        (true, _) => key.to_string(),
+        (false, true) => table.to_string(),
+        (false, false) => format!("{table}.{key}"),
+    }
+}

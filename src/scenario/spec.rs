@@ -1,0 +1,217 @@
+//! The scenario file format: TOML, SI units, unknown keys refused.
+//!
+//! Every field's doc gives its unit, default and effect. See `scenarios/*.toml` for examples
+//! and README.md for the full reference.
+
+use serde::Deserialize;
+
+use crate::contact::FrictionLoad;
+
+/// A scenario file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Free text shown by `dem check` and in recordings.
+    #[serde(default)]
+    pub title: String,
+    /// Time stepping and outputs.
+    pub simulation: SimulationSpec,
+    /// The contact law (particle–particle; walls use it too unless switched off per wall).
+    pub contact: ContactSpec,
+    /// The particles: an explicit list or generated.
+    pub particles: ParticlesSpec,
+    /// The walls (none by default).
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+}
+
+/// `[simulation]`
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpec {
+    /// Time step Δt, s, or `"auto"` = t_c/50 with t_c the collision time of the stiffest
+    /// spring (k2) and the smallest pair mass. Required.
+    pub dt: TimeStepSpec,
+    /// Simulated time, s. Required.
+    pub duration: f64,
+    /// Time between rows of `series.csv`, s. Required.
+    pub output_interval: f64,
+    /// Gravity [gx, gy], m/s². Default [0, 0].
+    #[serde(default)]
+    pub gravity: [f64; 2],
+    /// The run stops when an overlap exceeds this fraction of the smaller radius; the same
+    /// limit refuses a start with overlapping particles. Default 0.2.
+    pub max_overlap: Option<f64>,
+    /// Verlet skin, m: larger means fewer neighbour-list rebuilds but more candidate pairs.
+    /// Default 0.3 × the smallest radius.
+    pub skin: Option<f64>,
+}
+
+/// A time step: a number of seconds or the keyword `"auto"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum TimeStepSpec {
+    /// Seconds.
+    Seconds(f64),
+    /// Only `"auto"` is accepted.
+    Keyword(String),
+}
+
+/// The normal force law.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LawKind {
+    /// Linear spring-dashpot: needs `k`.
+    Linear,
+    /// Luding's elasto-plastic adhesive law: needs `k1`, `k2`; optional `kc`, `phi_f`.
+    Luding,
+}
+
+/// `[contact]`
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// `"linear"` or `"luding"`. Required.
+    pub law: LawKind,
+    /// Linear law: spring stiffness k, N/m.
+    pub k: Option<f64>,
+    /// Luding: loading stiffness k1, N/m (k1 ≤ k2).
+    pub k1: Option<f64>,
+    /// Luding: un-/reloading stiffness k2, N/m (its maximum k̂2 when `phi_f` is set).
+    pub k2: Option<f64>,
+    /// Luding: cohesive stiffness kc, N/m. Default 0 (no adhesion).
+    pub kc: Option<f64>,
+    /// Luding: plastic-flow depth φf in (0, 1]; when set, k2 grows with δmax up to k̂2 = `k2`
+    /// and δ0 is capped at φf·a12 ([L08] eqs. 7–8). Default: unset, constant k2.
+    pub phi_f: Option<f64>,
+    /// Normal dashpot γn, kg/s. Default 0.
+    pub gamma_n: Option<f64>,
+    /// Friction coefficient μ = μs = μd (shorthand). Default 0 (frictionless).
+    pub mu: Option<f64>,
+    /// Static friction μs (with `mu_d`, instead of `mu`).
+    pub mu_s: Option<f64>,
+    /// Dynamic friction μd ≤ μs.
+    pub mu_d: Option<f64>,
+    /// Tangential spring kt, N/m. Required when μ > 0 (0 = viscous friction only).
+    pub kt: Option<f64>,
+    /// Tangential dashpot γt, kg/s. Default 0.
+    pub gamma_t: Option<f64>,
+    /// Normal load bounding friction: `"net_plus_adhesion"` (f^n + kc δ, Luding; default) or
+    /// `"absolute_net"` (|f^n|, MercuryDPM).
+    pub friction_load: Option<FrictionLoad>,
+}
+
+/// `[particles]`
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSpec {
+    /// Areal density ρ, kg/m²: mass m = ρ π a². Required unless every listed particle has a mass.
+    pub density: Option<f64>,
+    /// Explicit particles (`[[particles.list]]`).
+    #[serde(default)]
+    pub list: Vec<ParticleSpec>,
+    /// Generated particles (`[particles.generate]`).
+    pub generate: Option<GenerateSpec>,
+}
+
+/// One explicit particle.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Centre x, m.
+    pub x: f64,
+    /// Centre y, m.
+    pub y: f64,
+    /// Velocity x, m/s. Default 0.
+    #[serde(default)]
+    pub vx: f64,
+    /// Velocity y, m/s. Default 0.
+    #[serde(default)]
+    pub vy: f64,
+    /// Angular velocity, rad/s (counter-clockwise). Default 0.
+    #[serde(default)]
+    pub omega: f64,
+    /// Radius, m.
+    pub radius: f64,
+    /// Mass, kg. Default ρ π a² from `particles.density`.
+    pub mass: Option<f64>,
+}
+
+/// Randomly placed particles without overlap.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GenerateSpec {
+    /// Number of particles.
+    pub count: usize,
+    /// Radius range [min, max], m; radii are uniform in it.
+    pub radius: [f64; 2],
+    /// Seed of the random generator (same seed, same particles, on any machine).
+    pub seed: u64,
+    /// Region [xmin, ymin, xmax, ymax], m; disks lie wholly inside.
+    pub region: [f64; 4],
+    /// Speed of each particle in a random direction, m/s. Default 0.
+    #[serde(default)]
+    pub speed: f64,
+}
+
+/// `[[walls]]`
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// Name, unique; used in `series.csv` columns `wall_<name>_x` etc.
+    pub name: String,
+    /// A point of the line, m.
+    pub point: [f64; 2],
+    /// Normal pointing into the domain (normalised on load).
+    pub normal: [f64; 2],
+    /// Whether friction acts between particles and this wall. Default true.
+    #[serde(default = "yes")]
+    pub friction: bool,
+    /// Whether cohesion (kc) acts between particles and this wall. Default true.
+    #[serde(default = "yes")]
+    pub cohesion: bool,
+    /// How the wall moves. Default `{ type = "fixed" }`.
+    #[serde(default)]
+    pub motion: MotionSpec,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Wall motion, `motion = { type = "…", … }`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MotionSpec {
+    /// Never moves.
+    #[default]
+    Fixed,
+    /// Constant speed along the normal, m/s (positive into the domain).
+    Velocity {
+        /// m/s.
+        velocity: f64,
+    },
+    /// The paper's cosine: u(t) = travel (1 − cos 2π(t − start)/period)/2 until t = start + period/2.
+    Cosine {
+        /// Total travel along the normal, m (positive into the domain).
+        travel: f64,
+        /// Period T, s; the motion lasts T/2.
+        period: f64,
+        /// Start time, s. Default 0.
+        #[serde(default)]
+        start: f64,
+    },
+    /// Stress control: m_w ẍ = F − p·L − γ_w ẋ.
+    Stress {
+        /// Pressure p, N/m.
+        pressure: f64,
+        /// Wall mass m_w, kg.
+        mass: f64,
+        /// Wall damping γ_w, kg/s.
+        damping: f64,
+        /// A fixed wall length L, m …
+        length: Option<f64>,
+        /// … or L = the current distance between two named parallel walls.
+        length_between: Option<[String; 2]>,
+    },
+}
