@@ -10,9 +10,11 @@ use crate::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
 };
 use crate::particles::Particles;
+use crate::prepare;
 use crate::scenario::generate;
-use crate::walls::{Wall, WallControl};
+use crate::walls::Wall;
 use crate::world::{Settings, World};
+
 
 /// Time step of the benchmark, s.
 pub const DT: f64 = 2e-7;
@@ -92,9 +94,9 @@ fn settings() -> Settings {
 }
 
 /// A jammed packing of `n` disks in a box, returned with the box size (m). Packings up to
-/// 4000 disks are made by compressing a random gas with two walls moving in at 2 m/s until
-/// the area fraction is 0.85 and letting it relax; larger ones tile such a packing. The result
-/// is cached in the system's temporary folder (it costs seconds to make).
+/// 4000 disks are made by the paper's preparation (frictionless isotropic compression at
+/// p = 100 N/m until relaxed); larger ones tile such a packing. The result is cached in the
+/// system's temporary folder (it costs some seconds to make).
 pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
     if n <= MAX_TILE {
         return compressed_tile(n, seed);
@@ -121,48 +123,37 @@ pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
 }
 
 fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
-    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v1.csv"));
+    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v3.csv"));
     if let Some(found) = read_cache(&cache) {
         return found;
     }
     let mean_a2 = (RADII[0] * RADII[0] + RADII[0] * RADII[1] + RADII[1] * RADII[1]) / 3.0;
-    let side = (n as f64 * std::f64::consts::PI * mean_a2 / 0.4).sqrt();
-    let (pos, rad) =
-        generate::random_disks(n, RADII[0], RADII[1], DVec2::ZERO, DVec2::splat(side), seed)
-            .expect("a box at area fraction 0.4 holds the disks");
+    let side = (n as f64 * std::f64::consts::PI * mean_a2 / 0.38).sqrt();
+    let (pos, rad) = generate::random_disks(n, RADII[0], RADII[1], DVec2::ZERO, DVec2::splat(side), seed)
+        .expect("a box at area fraction 0.38 holds the disks");
     let mut p = Particles::default();
     for (x, a) in pos.into_iter().zip(rad) {
-        p.push(
-            x,
-            DVec2::ZERO,
-            0.0,
-            a,
-            DENSITY * std::f64::consts::PI * a * a,
-        );
+        p.push(x, DVec2::ZERO, 0.0, a, DENSITY * std::f64::consts::PI * a * a);
     }
-    let area = p.total_area();
+    // Frictionless, cohesionless compression at p = 100 N/m (area fraction ≈ 0.85, as the
+    // paper's preparation).
     let law = ContactLaw {
         normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 0.0, 0.1, None)),
         friction: None,
     };
-    let speed = 2.0;
-    let mut walls = box_walls(DVec2::splat(side), law);
-    walls[1].control = WallControl::Velocity { velocity: speed };
-    walls[3].control = WallControl::Velocity { velocity: speed };
-    let mut world = World::new(p, walls, law, settings());
-    let size = |w: &World| DVec2::new(w.walls[1].point().x, w.walls[3].point().y);
-    while area / size(&world).element_product() < AREA_FRACTION {
-        world
-            .step()
-            .expect("the compression of the benchmark packing runs");
-    }
-    world.set_wall_control(1, WallControl::Fixed);
-    world.set_wall_control(3, WallControl::Fixed);
-    world.run(20_000).expect("the benchmark packing relaxes");
-    let s = size(&world);
-    let mut p = world.particles;
-    p.vel.iter_mut().for_each(|v| *v = DVec2::ZERO);
-    p.omega.iter_mut().for_each(|w| *w = 0.0);
+    let mut world = World::new(p, box_walls(DVec2::splat(side), law), law, settings());
+    let compression = prepare::Compression {
+        pressure: 100.0,
+        wall_mass: 1e-3,
+        wall_damping: 5.0,
+        kinetic_ratio: 1e-2,
+        stress_tolerance: 0.02,
+        check_every: 2_000,
+        max_steps: 2_000_000,
+    };
+    prepare::compress_box(&mut world, &compression).expect("the benchmark packing compresses");
+    let s = DVec2::new(world.walls[1].point().x, world.walls[3].point().y);
+    let p = world.particles;
     write_cache(&cache, &p, s);
     (p, s)
 }

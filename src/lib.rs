@@ -31,6 +31,7 @@ pub mod integrate;
 pub mod neighbours;
 pub mod output;
 pub mod particles;
+pub mod prepare;
 pub mod scenario;
 pub mod timestep;
 pub mod walls;

@@ -1,1 +1,13 @@
-//! One integration-test binary (keeps link time down); each module tests one area.
+//! One integration-test binary (keeps link time down); each module tests one area against
+//! analytic answers (contact-model.md) or exact identities.
+
+mod support;
+
+mod cli;
+mod collisions;
+mod determinism;
+mod energy;
+mod friction;
+mod luding_law;
+mod neighbour_search;
+mod walls;

@@ -84,6 +84,15 @@ impl TangentialLaw for Frictionless {
 /// least μd·N and sticks again below that. (Reclassifying every step against μs alone, as
 /// MercuryDPM does, makes steady sliding a sawtooth with mean ≈ (μs + μd)/2, §3.3; the
 /// hysteresis here gives μd in steady sliding.) With μs = μd both are the same.
+///
+/// Order of the update: the spring is advanced by this step's slip, ξ += v_t Δt, *before* the
+/// trial force is formed (as MercuryDPM does), rather than after it as the paper writes. The
+/// spring then holds the tangential displacement at the same instant as the positions (a
+/// midpoint rule with the half-step v_t, consistent with velocity Verlet), and, importantly,
+/// after a sliding reset the next trial force sees the new slip: when the slip reverses the
+/// trial force drops below μd·N and the contact sticks. With the paper's order the trial force
+/// after a reset equals the dynamic limit exactly, so a sliding contact never returns to
+/// sticking when it should (a sliding disk would never start rolling).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CoulombFriction {
     /// Tangential spring kt, N/m. 0 = purely viscous friction capped at μd·N.
@@ -134,7 +143,8 @@ impl TangentialLaw for CoulombFriction {
             h.sliding = sliding;
             return TangentialForce { ft, sliding };
         }
-        // Trial force from the spring of the last step, eq. (3).
+        // The spring first takes up the slip of this step, then gives the trial force, eq. (3).
+        h.xi += vt * dt;
         let trial = -self.kt * h.xi - self.gamma_t * vt;
         let slides = if h.sliding {
             trial.abs() >= dynamic_limit
@@ -148,8 +158,6 @@ impl TangentialLaw for CoulombFriction {
             h.sliding = true;
             TangentialForce { ft, sliding: true }
         } else {
-            // Static: the spring grows by the slip of this step.
-            h.xi += vt * dt;
             h.sliding = false;
             TangentialForce {
                 ft: trial,

@@ -1,0 +1,82 @@
+//! Preparation: isotropic compression of a loose random packing by its walls, without friction
+//! or cohesion, until it is relaxed (the paper's §2.3).
+
+use crate::diagnostics::Diagnosis;
+use crate::walls::{WallControl, WallLength};
+use crate::world::World;
+
+/// Settings of an isotropic compression.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Compression {
+    /// External pressure p on the moving walls, N/m.
+    pub pressure: f64,
+    /// Mass of each moving wall, kg.
+    pub wall_mass: f64,
+    /// Damping of each moving wall, kg/s.
+    pub wall_damping: f64,
+    /// Relaxed when (kinetic + rotational energy) < this × elastic energy. Default 1e-4.
+    pub kinetic_ratio: f64,
+    /// ... and both wall stresses are within this fraction of p. Default 1e-2.
+    pub stress_tolerance: f64,
+    /// Steps between checks of the criterion.
+    pub check_every: u64,
+    /// Give up after this many steps.
+    pub max_steps: u64,
+}
+
+/// Why a compression ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Relaxed {
+    /// Steps it took.
+    pub steps: u64,
+    /// Whether the relaxation criterion was met (false: `max_steps` reached).
+    pub converged: bool,
+    /// Kinetic / elastic energy at the end.
+    pub kinetic_ratio: f64,
+}
+
+/// Compresses a box whose walls are `left, right, bottom, top` (indices 0..4 in that order):
+/// left and bottom stay fixed, right and top are held at `c.pressure`. At the end all walls are
+/// fixed where they are. The contact law of `world` is used as it is: pass a frictionless,
+/// cohesionless law for the paper's preparation.
+pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagnosis> {
+    let stress = |length| WallControl::Stress {
+        pressure: c.pressure,
+        mass: c.wall_mass,
+        damping: c.wall_damping,
+        length,
+    };
+    world.set_wall_control(1, stress(WallLength::Between(2, 3)));
+    world.set_wall_control(3, stress(WallLength::Between(0, 1)));
+    let mut steps = 0;
+    let mut ratio;
+    let converged = loop {
+        world.run(c.check_every)?;
+        steps += c.check_every;
+        let e = world.energies();
+        ratio = (e.kinetic + e.rotational) / e.elastic.max(f64::MIN_POSITIVE);
+        let (x, z) = (
+            (world.walls[1].point() - world.walls[0].point()).x,
+            (world.walls[3].point() - world.walls[2].point()).y,
+        );
+        let sxx = -world.walls[1].force.x / z;
+        let szz = -world.walls[3].force.y / x;
+        let ok_stress = ((sxx - c.pressure).abs() < c.stress_tolerance * c.pressure)
+            && ((szz - c.pressure).abs() < c.stress_tolerance * c.pressure);
+        if ratio < c.kinetic_ratio && ok_stress {
+            break true;
+        }
+        if steps >= c.max_steps {
+            break false;
+        }
+    };
+    for k in 0..world.walls.len() {
+        world.set_wall_control(k, WallControl::Fixed);
+        world.walls[k].velocity = 0.0;
+    }
+    Ok(Relaxed {
+        steps,
+        converged,
+        kinetic_ratio: ratio,
+    })
+}

@@ -1,0 +1,67 @@
+//! Small builders shared by the tests.
+
+use dem::contact::{ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel};
+use dem::particles::Particles;
+use dem::walls::Wall;
+use dem::world::{Settings, World};
+use dem::DVec2;
+
+pub fn linear(k: f64, gamma: f64) -> ContactLaw {
+    ContactLaw { normal: NormalModel::Linear(LinearNormal { k, gamma }), friction: None }
+}
+
+pub fn luding(k1: f64, k2: f64, kc: f64, gamma: f64, phi_f: Option<f64>) -> ContactLaw {
+    ContactLaw { normal: NormalModel::Luding(LudingNormal::new(k1, k2, kc, gamma, phi_f)), friction: None }
+}
+
+pub fn with_friction(mut law: ContactLaw, kt: f64, mu_s: f64, mu_d: f64) -> ContactLaw {
+    law.friction = Some(CoulombFriction { kt, gamma_t: 0.0, mu_s, mu_d, load: FrictionLoad::NetPlusAdhesion });
+    law
+}
+
+pub fn settings(dt: f64) -> Settings {
+    Settings { dt, gravity: DVec2::ZERO, skin: 0.05, max_overlap: 0.5, suggested_dt: dt / 2.0 }
+}
+
+/// Two disks of radius `a` and mass `m` approaching head-on along x with relative speed `v0`,
+/// just out of contact.
+pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
+    let mut p = Particles::default();
+    let gap = 1e-9 * a;
+    p.push(DVec2::new(-a - gap, 0.0), DVec2::new(0.5 * v0, 0.0), 0.0, a, m);
+    p.push(DVec2::new(a + gap, 0.0), DVec2::new(-0.5 * v0, 0.0), 0.0, a, m);
+    let mut s = settings(dt);
+    s.skin = 0.5 * a;
+    World::new(p, Vec::new(), law, s)
+}
+
+/// Steps a two-body collision until the pair separates; returns (contact duration, restitution
+/// = −v_rel,out/v_rel,in, largest overlap).
+pub fn collide(world: &mut World) -> (f64, f64, f64) {
+    let v_in = (world.particles.vel[0] - world.particles.vel[1]).x;
+    let mut t_start = None;
+    let mut max_overlap: f64 = 0.0;
+    for _ in 0..100_000_000u64 {
+        world.step().expect("collision runs");
+        let delta = world.outcomes.first().map_or(0.0, |o| o.overlap);
+        match (t_start, delta > 0.0) {
+            (None, true) => t_start = Some(world.time - world.settings.dt),
+            (Some(t0), false) => {
+                let v_out = (world.particles.vel[0] - world.particles.vel[1]).x;
+                return (world.time - world.settings.dt - t0, -v_out / v_in, max_overlap);
+            }
+            _ => {}
+        }
+        max_overlap = max_overlap.max(delta);
+    }
+    panic!("the collision did not end");
+}
+
+/// A disk resting on a floor (wall through the origin, normal +y).
+pub fn floor(law: ContactLaw) -> Wall {
+    Wall::new("floor", DVec2::ZERO, DVec2::Y, law)
+}
+
+pub fn rel_err(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
