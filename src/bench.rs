@@ -123,7 +123,7 @@ pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
 }
 
 fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
-    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v3.csv"));
+    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v4.csv"));
     if let Some(found) = read_cache(&cache) {
         return found;
     }
@@ -151,7 +151,8 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         check_every: 2_000,
         max_steps: 2_000_000,
     };
-    prepare::compress_box(&mut world, &compression).expect("the benchmark packing compresses");
+    let relaxed = prepare::compress_box(&mut world, &compression).expect("the benchmark packing compresses");
+    assert!(relaxed.converged, "the benchmark packing relaxes: {relaxed:?}");
     let s = DVec2::new(world.walls[1].point().x, world.walls[3].point().y);
     let p = world.particles;
     write_cache(&cache, &p, s);

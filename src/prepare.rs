@@ -59,8 +59,10 @@ pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagn
             (world.walls[1].point() - world.walls[0].point()).x,
             (world.walls[3].point() - world.walls[2].point()).y,
         );
-        let sxx = -world.walls[1].force.x / z;
-        let szz = -world.walls[3].force.y / x;
+        // Wall stresses, compression positive: the particles push the right wall to +x and the
+        // top wall to +y.
+        let sxx = world.walls[1].force.x / z;
+        let szz = world.walls[3].force.y / x;
         let ok_stress = ((sxx - c.pressure).abs() < c.stress_tolerance * c.pressure)
             && ((szz - c.pressure).abs() < c.stress_tolerance * c.pressure);
         if ratio < c.kinetic_ratio && ok_stress {
