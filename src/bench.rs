@@ -15,7 +15,6 @@ use crate::scenario::generate;
 use crate::walls::Wall;
 use crate::world::{Settings, World};
 
-
 /// Time step of the benchmark, s.
 pub const DT: f64 = 2e-7;
 /// Areal density, kg/m² (the paper's 1950 disks weigh ≈ 0.02 kg).
@@ -129,11 +128,18 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
     }
     let mean_a2 = (RADII[0] * RADII[0] + RADII[0] * RADII[1] + RADII[1] * RADII[1]) / 3.0;
     let side = (n as f64 * std::f64::consts::PI * mean_a2 / 0.38).sqrt();
-    let (pos, rad) = generate::random_disks(n, RADII[0], RADII[1], DVec2::ZERO, DVec2::splat(side), seed)
-        .expect("a box at area fraction 0.38 holds the disks");
+    let (pos, rad) =
+        generate::random_disks(n, RADII[0], RADII[1], DVec2::ZERO, DVec2::splat(side), seed)
+            .expect("a box at area fraction 0.38 holds the disks");
     let mut p = Particles::default();
     for (x, a) in pos.into_iter().zip(rad) {
-        p.push(x, DVec2::ZERO, 0.0, a, DENSITY * std::f64::consts::PI * a * a);
+        p.push(
+            x,
+            DVec2::ZERO,
+            0.0,
+            a,
+            DENSITY * std::f64::consts::PI * a * a,
+        );
     }
     // Frictionless, cohesionless compression at p = 100 N/m (area fraction ≈ 0.85, as the
     // paper's preparation).
@@ -151,8 +157,12 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         check_every: 2_000,
         max_steps: 2_000_000,
     };
-    let relaxed = prepare::compress_box(&mut world, &compression).expect("the benchmark packing compresses");
-    assert!(relaxed.converged, "the benchmark packing relaxes: {relaxed:?}");
+    let relaxed =
+        prepare::compress_box(&mut world, &compression).expect("the benchmark packing compresses");
+    assert!(
+        relaxed.converged,
+        "the benchmark packing relaxes: {relaxed:?}"
+    );
     let s = DVec2::new(world.walls[1].point().x, world.walls[3].point().y);
     let p = world.particles;
     write_cache(&cache, &p, s);

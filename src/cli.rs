@@ -26,9 +26,13 @@ const ENERGY_TOLERANCE: f64 = 0.05;
 #[derive(Debug, Parser)]
 #[command(name = "dem", version, about, long_about = None)]
 pub struct Cli {
+    /// What to do; without a command, `dem` runs the default scenario headless.
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
+
+/// The scenario `dem` runs when given no command.
+pub const DEFAULT_SCENARIO: &str = "scenarios/compression.toml";
 
 /// Subcommands.
 #[derive(Debug, Subcommand)]
@@ -80,7 +84,11 @@ pub fn main() -> ExitCode {
 
 /// Runs a parsed command line: the table of contents of the program.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    match cli.command {
+    let command = cli.command.unwrap_or_else(|| {
+        eprintln!("no command given: running the default scenario, as `dem run {DEFAULT_SCENARIO} --out out/compression` (see `dem --help`)");
+        Command::Run { scenario: DEFAULT_SCENARIO.into(), out: "out/compression".into(), threads: None }
+    });
+    match command {
         Command::Check { scenario } => match Scenario::load(&scenario) {
             Ok(s) => {
                 print!("{}", check_report(&s));

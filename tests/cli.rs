@@ -65,7 +65,10 @@ fn stderr(o: &Output) -> String {
 /// Runs `dem check` on the good scenario with `from` replaced by `to`, expects exit code 2 and
 /// an error naming the file, each of `needles`, and a fix.
 fn refused(name: &str, from: &str, to: &str, needles: &[&str]) {
-    assert!(GOOD.contains(from), "test setup: `{from}` not in the scenario");
+    assert!(
+        GOOD.contains(from),
+        "test setup: `{from}` not in the scenario"
+    );
     let path = write(name, &GOOD.replacen(from, to, 1));
     for sub in ["check", "run"] {
         let mut cmd = dem();
@@ -75,8 +78,15 @@ fn refused(name: &str, from: &str, to: &str, needles: &[&str]) {
         }
         let out = cmd.output().unwrap();
         let err = stderr(&out);
-        assert_eq!(out.status.code(), Some(2), "{name}/{sub}: exit code, stderr:\n{err}");
-        assert!(err.contains(&path.display().to_string()), "{name}: names the file:\n{err}");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{name}/{sub}: exit code, stderr:\n{err}"
+        );
+        assert!(
+            err.contains(&path.display().to_string()),
+            "{name}: names the file:\n{err}"
+        );
         assert!(err.contains("fix:"), "{name}: says how to fix it:\n{err}");
         for n in needles {
             assert!(err.contains(n), "{name}: mentions `{n}`:\n{err}");
@@ -91,8 +101,22 @@ fn check_prints_what_a_user_needs_before_a_long_run() {
     let out = dem().arg("check").arg(&path).output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8_lossy(&out.stdout);
-    for needle in ["particles     2", "total mass", "area fraction", "smallest", "largest", "t_c =", "e_n =", "dt = ", "stability bound", "margin"] {
-        assert!(text.contains(needle), "check output lacks `{needle}`:\n{text}");
+    for needle in [
+        "particles     2",
+        "total mass",
+        "area fraction",
+        "smallest",
+        "largest",
+        "t_c =",
+        "e_n =",
+        "dt = ",
+        "stability bound",
+        "margin",
+    ] {
+        assert!(
+            text.contains(needle),
+            "check output lacks `{needle}`:\n{text}"
+        );
     }
 }
 
@@ -100,44 +124,103 @@ fn check_prints_what_a_user_needs_before_a_long_run() {
 fn run_writes_the_series_and_final_csv() {
     let path = write("run", GOOD);
     let out_dir = path.with_extension("out");
-    let out = dem().arg("run").arg(&path).arg("--out").arg(&out_dir).arg("--threads").arg("1").output().unwrap();
+    let out = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--threads")
+        .arg("1")
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
     let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
-    for col in ["step", "time", "kinetic_energy", "rotational_energy", "contacts", "wall_floor_x", "wall_floor_y", "wall_floor_fx", "wall_floor_fy"] {
-        assert!(header.contains(&col), "series.csv lacks column {col}: {header:?}");
+    for col in [
+        "step",
+        "time",
+        "kinetic_energy",
+        "rotational_energy",
+        "contacts",
+        "wall_floor_x",
+        "wall_floor_y",
+        "wall_floor_fx",
+        "wall_floor_fy",
+    ] {
+        assert!(
+            header.contains(&col),
+            "series.csv lacks column {col}: {header:?}"
+        );
     }
     // One row per output interval, from t = 0 to the end.
     assert_eq!(series.lines().count(), 1 + 21, "{series}");
-    let rows: Vec<Vec<f64>> = series.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = series
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
     let dt = rows[1][1] / rows[1][0];
-    assert!((rows.last().unwrap()[1] - 2e-3).abs() <= 0.5 * dt, "last row at the end time");
+    assert!(
+        (rows.last().unwrap()[1] - 2e-3).abs() <= 0.5 * dt,
+        "last row at the end time"
+    );
     let final_csv = std::fs::read_to_string(out_dir.join("final.csv")).unwrap();
-    assert_eq!(final_csv.lines().next().unwrap(), "id,x,y,vx,vy,omega,radius");
+    assert_eq!(
+        final_csv.lines().next().unwrap(),
+        "id,x,y,vx,vy,omega,radius"
+    );
     assert_eq!(final_csv.lines().count(), 3);
     // The disks collided and came apart (cohesion too weak to hold them at 0.2 m/s).
-    let vx0: f64 = final_csv.lines().nth(1).unwrap().split(',').nth(3).unwrap().parse().unwrap();
+    let vx0: f64 = final_csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(3)
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!(vx0 < 0.0, "the left disk bounced back: vx = {vx0}");
 }
 
 #[test]
 fn an_unknown_key_is_refused_with_its_line() {
-    refused("unknown", "kt = 2e4", "kt = 2e4\nmu_static = 0.3", &["unknown field `mu_static`", ":17", "contact.mu_static"]);
+    refused(
+        "unknown",
+        "kt = 2e4",
+        "kt = 2e4\nmu_static = 0.3",
+        &["unknown field `mu_static`", ":17", "contact.mu_static"],
+    );
 }
 
 #[test]
 fn a_missing_field_is_refused() {
-    refused("missing", "duration = 2e-3\n", "", &["missing field `duration`", "simulation"]);
+    refused(
+        "missing",
+        "duration = 2e-3\n",
+        "",
+        &["missing field `duration`", "simulation"],
+    );
 }
 
 #[test]
 fn a_negative_stiffness_is_refused() {
-    refused("negative", "k2 = 1e5", "k2 = -1e5", &["contact.k2", "positive"]);
+    refused(
+        "negative",
+        "k2 = 1e5",
+        "k2 = -1e5",
+        &["contact.k2", "positive"],
+    );
 }
 
 #[test]
 fn a_zero_mass_is_refused() {
-    refused("zeromass", "density = 3.0", "density = 0.0", &["particles.density", "positive"]);
+    refused(
+        "zeromass",
+        "density = 3.0",
+        "density = 0.0",
+        &["particles.density", "positive"],
+    );
 }
 
 #[test]
@@ -147,42 +230,109 @@ fn k1_above_k2_is_refused() {
 
 #[test]
 fn dynamic_friction_above_static_is_refused() {
-    refused("mud", "mu = 0.5", "mu_s = 0.3\nmu_d = 0.5", &["contact.mu_d", "mu_d ≤ mu_s"]);
+    refused(
+        "mud",
+        "mu = 0.5",
+        "mu_s = 0.3\nmu_d = 0.5",
+        &["contact.mu_d", "mu_d ≤ mu_s"],
+    );
 }
 
 #[test]
 fn a_time_step_beyond_the_stability_bound_is_refused() {
-    refused("dt", "dt = \"auto\"", "dt = 2e-5", &["simulation.dt", "stability bound", "auto"]);
+    refused(
+        "dt",
+        "dt = \"auto\"",
+        "dt = 2e-5",
+        &["simulation.dt", "stability bound", "auto"],
+    );
 }
 
 #[test]
 fn overlapping_particles_at_the_start_are_refused() {
-    refused("overlap", "x = 1.1e-3", "x = 0.5e-3", &["particles 0 and 1 overlap", "max_overlap"]);
+    refused(
+        "overlap",
+        "x = 1.1e-3",
+        "x = 0.5e-3",
+        &["particles 0 and 1 overlap", "max_overlap"],
+    );
 }
 
 #[test]
 fn a_particle_behind_a_wall_is_refused() {
-    refused("behind", "point = [0.0, -1.5e-3]", "point = [0.0, 0.5e-3]", &["walls[0].point", "floor"]);
+    refused(
+        "behind",
+        "point = [0.0, -1.5e-3]",
+        "point = [0.0, 0.5e-3]",
+        &["walls[0].point", "floor"],
+    );
 }
 
 #[test]
 fn an_unknown_law_is_refused() {
-    refused("law", "law = \"luding\"", "law = \"hertz\"", &["unknown variant `hertz`", "linear", "luding"]);
+    refused(
+        "law",
+        "law = \"luding\"",
+        "law = \"hertz\"",
+        &["unknown variant `hertz`", "linear", "luding"],
+    );
 }
 
 #[test]
 fn a_run_that_blows_up_stops_with_a_diagnosis() {
     // 30 m/s into a soft spring: the overlap passes the limit within a few steps of contact.
-    let text = GOOD.replace("vx = 0.1", "vx = 30.0").replace("vx = -0.1", "vx = -30.0").replace("k1 = 5e4", "k1 = 5e3").replace("k2 = 1e5", "k2 = 1e4");
+    let text = GOOD
+        .replace("vx = 0.1", "vx = 30.0")
+        .replace("vx = -0.1", "vx = -30.0")
+        .replace("k1 = 5e4", "k1 = 5e3")
+        .replace("k2 = 1e5", "k2 = 1e4");
     let path = write("blowup", &text);
     let out_dir = path.with_extension("out");
-    let out = dem().arg("run").arg(&path).arg("--out").arg(&out_dir).output().unwrap();
+    let out = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(3), "{err}");
-    for needle in ["stopped at step", "particles 0 and 1 overlap", "of the smaller radius", "try dt ="] {
+    for needle in [
+        "stopped at step",
+        "particles 0 and 1 overlap",
+        "of the smaller radius",
+        "try dt =",
+    ] {
         assert!(err.contains(needle), "diagnosis lacks `{needle}`:\n{err}");
     }
     // Nothing is lost: the series up to the stop and the final state are on disk.
-    assert!(std::fs::read_to_string(out_dir.join("series.csv")).unwrap().lines().count() >= 2);
-    assert_eq!(std::fs::read_to_string(out_dir.join("final.csv")).unwrap().lines().count(), 3);
+    assert!(
+        std::fs::read_to_string(out_dir.join("series.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            >= 2
+    );
+    assert_eq!(
+        std::fs::read_to_string(out_dir.join("final.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        3
+    );
+}
+
+#[test]
+fn every_shipped_scenario_passes_check() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let out = dem().arg("check").arg(&path).output().unwrap();
+            assert!(out.status.success(), "{}: {}", path.display(), stderr(&out));
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "scenarios/ holds the example scenarios");
 }

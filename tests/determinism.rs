@@ -11,16 +11,29 @@ use dem::DVec2;
 /// gravity, a stress-controlled lid, random velocities.
 fn scene() -> World {
     let side = 0.35;
-    let (pos, rad) = random_disks(12_000, 0.5e-3, 1.5e-3, DVec2::ZERO, DVec2::splat(side), 11).unwrap();
+    let (pos, rad) =
+        random_disks(12_000, 0.5e-3, 1.5e-3, DVec2::ZERO, DVec2::splat(side), 11).unwrap();
     let mut rng = Rng::new(3);
     let mut p = Particles::default();
     for (x, a) in pos.into_iter().zip(rad) {
         let v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
-        p.push(x, v, rng.range(-100.0, 100.0), a, 3.0 * std::f64::consts::PI * a * a);
+        p.push(
+            x,
+            v,
+            rng.range(-100.0, 100.0),
+            a,
+            3.0 * std::f64::consts::PI * a * a,
+        );
     }
     let law = ContactLaw {
         normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 2e4, 0.1, Some(0.05))),
-        friction: Some(CoulombFriction { kt: 2e4, gamma_t: 0.01, mu_s: 0.5, mu_d: 0.4, load: FrictionLoad::NetPlusAdhesion }),
+        friction: Some(CoulombFriction {
+            kt: 2e4,
+            gamma_t: 0.01,
+            mu_s: 0.5,
+            mu_d: 0.4,
+            load: FrictionLoad::NetPlusAdhesion,
+        }),
     };
     let walls = vec![
         Wall::new("left", DVec2::ZERO, DVec2::X, law),
@@ -33,12 +46,21 @@ fn scene() -> World {
             length: WallLength::Between(0, 1),
         }),
     ];
-    let settings = Settings { dt: 2e-7, gravity: DVec2::new(0.0, -9.81), skin: 0.15e-3, max_overlap: 0.2, suggested_dt: 1e-7 };
+    let settings = Settings {
+        dt: 2e-7,
+        gravity: DVec2::new(0.0, -9.81),
+        skin: 0.15e-3,
+        max_overlap: 0.2,
+        suggested_dt: 1e-7,
+    };
     World::new(p, walls, law, settings)
 }
 
 fn run_with_threads(threads: usize) -> World {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let mut w = scene();
         w.run(1500).unwrap();
@@ -50,13 +72,25 @@ fn run_with_threads(threads: usize) -> World {
 fn one_and_two_threads_give_bit_identical_results() {
     let a = run_with_threads(1);
     let b = run_with_threads(2);
-    assert!(a.contact_count() > 100, "the scene has contacts ({})", a.contact_count());
+    assert!(
+        a.contact_count() > 100,
+        "the scene has contacts ({})",
+        a.contact_count()
+    );
     assert!(a.neighbour_builds > 1, "the neighbour list was rebuilt");
     let bits = |w: &World| -> Vec<u64> {
         let p = &w.particles;
         (0..p.len())
-            .flat_map(|i| [p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i]])
-            .chain(w.walls.iter().flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]))
+            .flat_map(|i| {
+                [
+                    p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i],
+                ]
+            })
+            .chain(
+                w.walls
+                    .iter()
+                    .flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]),
+            )
             .map(f64::to_bits)
             .collect()
     };

@@ -14,7 +14,15 @@ use dem::DVec2;
 fn gas_energy_error(dt: f64, duration: f64) -> f64 {
     let law = linear(1e3, 0.0);
     let mut rng = Rng::new(7);
-    let (pos, rad) = dem::scenario::generate::random_disks(200, 0.8e-3, 1.2e-3, DVec2::ZERO, DVec2::splat(0.04), 3).unwrap();
+    let (pos, rad) = dem::scenario::generate::random_disks(
+        200,
+        0.8e-3,
+        1.2e-3,
+        DVec2::ZERO,
+        DVec2::splat(0.04),
+        3,
+    )
+    .unwrap();
     let mut p = Particles::default();
     for (x, a) in pos.into_iter().zip(rad) {
         let v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;
@@ -53,7 +61,10 @@ fn undamped_elastic_collisions_conserve_energy_to_second_order_in_the_time_step(
     // Velocity Verlet promises an energy error of (at least) second order in Δt: halving Δt
     // must divide it by 4 or more.
     let order = (coarse / fine).log2();
-    assert!(order > 1.8, "observed order {order} (errors {coarse}, {fine})");
+    assert!(
+        order > 1.8,
+        "observed order {order} (errors {coarse}, {fine})"
+    );
 }
 
 #[test]
@@ -66,6 +77,10 @@ fn free_fall_under_gravity_is_exact() {
     w.run(1000).unwrap();
     let t = w.time;
     let y = 1.0 - 0.5 * 9.81 * t * t;
-    assert!((w.particles.pos[0].y - y).abs() < 1e-12, "y = {}, exact {y}", w.particles.pos[0].y);
+    assert!(
+        (w.particles.pos[0].y - y).abs() < 1e-12,
+        "y = {}, exact {y}",
+        w.particles.pos[0].y
+    );
     assert!((w.particles.pos[0].x - 0.1 * t).abs() < 1e-12);
 }

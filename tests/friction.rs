@@ -15,7 +15,13 @@ fn sliding_disk(mu_s: f64, mu_d: f64, v0: f64) -> World {
     let law = with_friction(luding(1e5, 1e5, 0.0, 0.05, None), 2e4, mu_s, mu_d);
     let mut p = Particles::default();
     // Start at the static overlap m g/k so the normal force is m g from the first step.
-    p.push(DVec2::new(0.0, a - m * G / 1e5), DVec2::new(v0, 0.0), 0.0, a, m);
+    p.push(
+        DVec2::new(0.0, a - m * G / 1e5),
+        DVec2::new(v0, 0.0),
+        0.0,
+        a,
+        m,
+    );
     let mut s = settings(1e-7);
     s.gravity = DVec2::new(0.0, -G);
     s.skin = 0.3 * a;
@@ -32,7 +38,11 @@ fn a_sliding_disk_decelerates_at_mu_g() {
     w.run(30_000).unwrap();
     let (t2, v2) = (w.time, w.particles.vel[0].x);
     let decel = (v1 - v2) / (t2 - t1);
-    assert!(rel_err(decel, mu * G) < 1e-3, "deceleration {decel}, μg = {}", mu * G);
+    assert!(
+        rel_err(decel, mu * G) < 1e-3,
+        "deceleration {decel}, μg = {}",
+        mu * G
+    );
     // The friction torque spins the disk up: α = 2 μ g / a, clockwise for motion to +x.
     let alpha = (w.particles.omega[0]) / w.time;
     assert!(rel_err(-alpha, 2.0 * mu * G / 1e-3) < 2e-3, "α = {alpha}");
@@ -43,9 +53,21 @@ fn a_sliding_disk_ends_rolling_at_two_thirds_of_its_speed() {
     let (mu, v0) = (0.3, 0.05);
     let mut w = sliding_disk(mu, mu, v0);
     w.run(100_000).unwrap(); // 10 ms > t* = v0/(3μg) = 5.7 ms
-    let (v, omega, a) = (w.particles.vel[0].x, w.particles.omega[0], w.particles.radius[0]);
-    assert!(rel_err(v, 2.0 * v0 / 3.0) < 2e-3, "rolling speed {v}, expected {}", 2.0 * v0 / 3.0);
-    assert!(rel_err(-omega * a, v) < 2e-3, "rolling without slip: v = −ωa ({v} vs {})", -omega * a);
+    let (v, omega, a) = (
+        w.particles.vel[0].x,
+        w.particles.omega[0],
+        w.particles.radius[0],
+    );
+    assert!(
+        rel_err(v, 2.0 * v0 / 3.0) < 2e-3,
+        "rolling speed {v}, expected {}",
+        2.0 * v0 / 3.0
+    );
+    assert!(
+        rel_err(-omega * a, v) < 2e-3,
+        "rolling without slip: v = −ωa ({v} vs {})",
+        -omega * a
+    );
 }
 
 #[test]
@@ -58,7 +80,11 @@ fn steady_sliding_with_static_above_dynamic_friction_decelerates_at_mu_d_g() {
     let (t1, v1) = (w.time, w.particles.vel[0].x);
     w.run(30_000).unwrap();
     let decel = (v1 - w.particles.vel[0].x) / (w.time - t1);
-    assert!(rel_err(decel, mu_d * G) < 1e-3, "deceleration {decel}, μd g = {}", mu_d * G);
+    assert!(
+        rel_err(decel, mu_d * G) < 1e-3,
+        "deceleration {decel}, μd g = {}",
+        mu_d * G
+    );
 }
 
 #[test]
@@ -67,7 +93,10 @@ fn a_disk_on_a_slope_rolls_without_slip_when_friction_suffices() {
     // μ = 0.3, so the tangential spring holds the contact point while the disk rolls. A small
     // tangential dashpot damps the spring's own oscillation.
     let mut w = sliding_disk(0.3, 0.3, 0.0);
-    for law in [&mut w.law].into_iter().chain(w.walls.iter_mut().map(|w| &mut w.law)) {
+    for law in [&mut w.law]
+        .into_iter()
+        .chain(w.walls.iter_mut().map(|w| &mut w.law))
+    {
         law.friction.as_mut().unwrap().gamma_t = 0.1;
     }
     let tilt = 10f64.to_radians();
@@ -79,7 +108,10 @@ fn a_disk_on_a_slope_rolls_without_slip_when_friction_suffices() {
     assert!(slip.abs() < 1e-6, "contact point slips at {slip} m/s");
     // Rolling down a slope without slip: a = (2/3) g sin θ for a disk.
     let acc = p.vel[0].x / w.time;
-    assert!(rel_err(acc, 2.0 / 3.0 * G * tilt.sin()) < 5e-3, "rolling acceleration {acc}");
+    assert!(
+        rel_err(acc, 2.0 / 3.0 * G * tilt.sin()) < 5e-3,
+        "rolling acceleration {acc}"
+    );
 }
 
 #[test]
@@ -87,11 +119,25 @@ fn oblique_frictional_collision_conserves_linear_and_angular_momentum() {
     let law = with_friction(luding(5e4, 1e5, 1e4, 0.05, None), 2e4, 0.5, 0.5);
     let mut p = Particles::default();
     let a = 1e-3;
-    p.push(DVec2::new(-1.05e-3, 0.6e-3), DVec2::new(0.5, 0.0), 30.0, a, 1e-5);
-    p.push(DVec2::new(1.05e-3, -0.6e-3), DVec2::new(-0.3, 0.1), -10.0, 0.8e-3, 0.6e-5);
+    p.push(
+        DVec2::new(-1.05e-3, 0.6e-3),
+        DVec2::new(0.5, 0.0),
+        30.0,
+        a,
+        1e-5,
+    );
+    p.push(
+        DVec2::new(1.05e-3, -0.6e-3),
+        DVec2::new(-0.3, 0.1),
+        -10.0,
+        0.8e-3,
+        0.6e-5,
+    );
     let momentum = |p: &Particles| p.vel[0] * p.mass[0] + p.vel[1] * p.mass[1];
     let angular = |p: &Particles| {
-        (0..2).map(|i| p.mass[i] * p.pos[i].perp_dot(p.vel[i]) + p.omega[i] / p.inv_inertia[i]).sum::<f64>()
+        (0..2)
+            .map(|i| p.mass[i] * p.pos[i].perp_dot(p.vel[i]) + p.omega[i] / p.inv_inertia[i])
+            .sum::<f64>()
     };
     let mut s = settings(2e-8);
     s.skin = 1e-3;
@@ -100,10 +146,16 @@ fn oblique_frictional_collision_conserves_linear_and_angular_momentum() {
     let mut touched = false;
     for _ in 0..100_000 {
         w.step().unwrap();
-        touched |= w.outcomes.first().is_some_and(|o| o.overlap > 0.0 && o.torque_i != 0.0);
+        touched |= w
+            .outcomes
+            .first()
+            .is_some_and(|o| o.overlap > 0.0 && o.torque_i != 0.0);
     }
     assert!(touched, "the disks collided with friction");
     let (m1, l1) = (momentum(&w.particles), angular(&w.particles));
     assert!((m1 - m0).length() < 1e-15, "linear momentum {m0} → {m1}");
-    assert!((l1 - l0).abs() < 1e-12 * l0.abs().max(1e-12), "angular momentum {l0} → {l1}");
+    assert!(
+        (l1 - l0).abs() < 1e-12 * l0.abs().max(1e-12),
+        "angular momentum {l0} → {l1}"
+    );
 }

@@ -44,8 +44,18 @@ fn the_verlet_list_sees_every_contact_a_fresh_search_would() {
         w.run(100).unwrap();
         let p = &w.particles;
         let touching = candidate_pairs(&p.pos, &p.radius, 0.0);
-        let listed: Vec<[u32; 2]> = w.pairs.pairs.iter().zip(&w.outcomes).filter(|(_, o)| o.overlap > 0.0).map(|(p, _)| *p).collect();
+        let listed: Vec<[u32; 2]> = w
+            .pairs
+            .pairs
+            .iter()
+            .zip(&w.outcomes)
+            .filter(|(_, o)| o.overlap > 0.0)
+            .map(|(p, _)| *p)
+            .collect();
         assert_eq!(listed, touching);
     }
-    assert!(w.neighbour_builds > builds, "the list was rebuilt during the test");
+    assert!(
+        w.neighbour_builds > builds,
+        "the list was rebuilt during the test"
+    );
 }

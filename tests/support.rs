@@ -1,26 +1,46 @@
 //! Small builders shared by the tests.
 
-use dem::contact::{ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel};
+use dem::contact::{
+    ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
+};
 use dem::particles::Particles;
 use dem::walls::Wall;
 use dem::world::{Settings, World};
 use dem::DVec2;
 
 pub fn linear(k: f64, gamma: f64) -> ContactLaw {
-    ContactLaw { normal: NormalModel::Linear(LinearNormal { k, gamma }), friction: None }
+    ContactLaw {
+        normal: NormalModel::Linear(LinearNormal { k, gamma }),
+        friction: None,
+    }
 }
 
 pub fn luding(k1: f64, k2: f64, kc: f64, gamma: f64, phi_f: Option<f64>) -> ContactLaw {
-    ContactLaw { normal: NormalModel::Luding(LudingNormal::new(k1, k2, kc, gamma, phi_f)), friction: None }
+    ContactLaw {
+        normal: NormalModel::Luding(LudingNormal::new(k1, k2, kc, gamma, phi_f)),
+        friction: None,
+    }
 }
 
 pub fn with_friction(mut law: ContactLaw, kt: f64, mu_s: f64, mu_d: f64) -> ContactLaw {
-    law.friction = Some(CoulombFriction { kt, gamma_t: 0.0, mu_s, mu_d, load: FrictionLoad::NetPlusAdhesion });
+    law.friction = Some(CoulombFriction {
+        kt,
+        gamma_t: 0.0,
+        mu_s,
+        mu_d,
+        load: FrictionLoad::NetPlusAdhesion,
+    });
     law
 }
 
 pub fn settings(dt: f64) -> Settings {
-    Settings { dt, gravity: DVec2::ZERO, skin: 0.05, max_overlap: 0.5, suggested_dt: dt / 2.0 }
+    Settings {
+        dt,
+        gravity: DVec2::ZERO,
+        skin: 0.05,
+        max_overlap: 0.5,
+        suggested_dt: dt / 2.0,
+    }
 }
 
 /// Two disks of radius `a` and mass `m` approaching head-on along x with relative speed `v0`,
@@ -28,8 +48,20 @@ pub fn settings(dt: f64) -> Settings {
 pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
     let mut p = Particles::default();
     let gap = 1e-9 * a;
-    p.push(DVec2::new(-a - gap, 0.0), DVec2::new(0.5 * v0, 0.0), 0.0, a, m);
-    p.push(DVec2::new(a + gap, 0.0), DVec2::new(-0.5 * v0, 0.0), 0.0, a, m);
+    p.push(
+        DVec2::new(-a - gap, 0.0),
+        DVec2::new(0.5 * v0, 0.0),
+        0.0,
+        a,
+        m,
+    );
+    p.push(
+        DVec2::new(a + gap, 0.0),
+        DVec2::new(-0.5 * v0, 0.0),
+        0.0,
+        a,
+        m,
+    );
     let mut s = settings(dt);
     s.skin = 0.5 * a;
     World::new(p, Vec::new(), law, s)
@@ -48,7 +80,11 @@ pub fn collide(world: &mut World) -> (f64, f64, f64) {
             (None, true) => t_start = Some(world.time - world.settings.dt),
             (Some(t0), false) => {
                 let v_out = (world.particles.vel[0] - world.particles.vel[1]).x;
-                return (world.time - world.settings.dt - t0, -v_out / v_in, max_overlap);
+                return (
+                    world.time - world.settings.dt - t0,
+                    -v_out / v_in,
+                    max_overlap,
+                );
             }
             _ => {}
         }

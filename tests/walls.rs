@@ -12,7 +12,13 @@ fn a_wall_collision_is_a_collision_with_reduced_mass_m() {
     let (k, gamma, m) = (1e3, 0.5, 0.25);
     let law = linear(k, gamma);
     let mut p = Particles::default();
-    p.push(DVec2::new(0.0, 1.0 + 1e-9), DVec2::new(0.0, -0.1), 0.0, 1.0, m);
+    p.push(
+        DVec2::new(0.0, 1.0 + 1e-9),
+        DVec2::new(0.0, -0.1),
+        0.0,
+        1.0,
+        m,
+    );
     let (tc_exact, e_exact) = dem::timestep::linear_collision(k, gamma, m).unwrap();
     let mut s = settings(tc_exact / 20_000.0);
     s.skin = 0.5;
@@ -41,22 +47,48 @@ fn the_cosine_path_is_followed_exactly_with_zero_speed_at_both_ends() {
     let mut p = Particles::default();
     p.push(DVec2::new(0.5, 0.5), DVec2::ZERO, 0.0, 0.01, 1.0);
     let (travel, period) = (0.1, 0.02);
-    let top = Wall::new("top", DVec2::new(0.0, 1.0), -DVec2::Y, law).with_control(WallControl::Cosine { travel, period, start: 0.0 });
+    let top =
+        Wall::new("top", DVec2::new(0.0, 1.0), -DVec2::Y, law).with_control(WallControl::Cosine {
+            travel,
+            period,
+            start: 0.0,
+        });
     let mut w = World::new(p, vec![top], law, settings(1e-5));
     let mut speeds = Vec::new();
     for _ in 0..1500 {
         w.step().unwrap();
-        let z = 1.0 - travel * 0.5 * (1.0 - (2.0 * std::f64::consts::PI * w.time / period).clamp(0.0, std::f64::consts::PI).cos());
-        assert!((w.walls[0].point().y - z).abs() < 1e-12, "t = {}: z = {}, expected {z}", w.time, w.walls[0].point().y);
+        let z = 1.0
+            - travel
+                * 0.5
+                * (1.0
+                    - (2.0 * std::f64::consts::PI * w.time / period)
+                        .clamp(0.0, std::f64::consts::PI)
+                        .cos());
+        assert!(
+            (w.walls[0].point().y - z).abs() < 1e-12,
+            "t = {}: z = {}, expected {z}",
+            w.time,
+            w.walls[0].point().y
+        );
         speeds.push(w.walls[0].velocity);
     }
     // The mean speed over the first and last step of the path is ω·Δt/2 of the peak speed
     // (the path starts and ends with zero slope).
     let omega_dt = 2.0 * std::f64::consts::PI / period * 1e-5;
     let peak = travel * std::f64::consts::PI / period;
-    assert!((speeds[499].abs() - peak).abs() < 1e-3 * peak, "peak speed at T/4");
-    assert!(speeds[0].abs() < 0.51 * omega_dt * peak, "smooth start: {}", speeds[0]);
-    assert!(speeds[999].abs() < 0.51 * omega_dt * peak && speeds[1200] == 0.0, "smooth stop, then at rest");
+    assert!(
+        (speeds[499].abs() - peak).abs() < 1e-3 * peak,
+        "peak speed at T/4"
+    );
+    assert!(
+        speeds[0].abs() < 0.51 * omega_dt * peak,
+        "smooth start: {}",
+        speeds[0]
+    );
+    assert!(
+        speeds[999].abs() < 0.51 * omega_dt * peak && speeds[1200] == 0.0,
+        "smooth stop, then at rest"
+    );
     assert!((w.walls[0].point().y - (1.0 - travel)).abs() < 1e-15);
 }
 
@@ -68,19 +100,29 @@ fn a_stress_controlled_wall_settles_where_the_contact_force_balances_p_times_l()
     let mut p = Particles::default();
     p.push(DVec2::new(0.0, a), DVec2::ZERO, 0.0, a, m);
     let (pressure, length) = (2.0, 0.01); // p·L = 0.02 N
-    let lid = Wall::new("lid", DVec2::new(0.0, 2.0 * a), -DVec2::Y, law).with_control(WallControl::Stress {
-        pressure,
-        mass: 1e-4,
-        damping: 2.0 * (1e-4 * k / 2.0f64).sqrt(), // near-critical on the two springs in series
-        length: WallLength::Fixed(length),
-    });
+    let lid = Wall::new("lid", DVec2::new(0.0, 2.0 * a), -DVec2::Y, law).with_control(
+        WallControl::Stress {
+            pressure,
+            mass: 1e-4,
+            damping: 2.0 * (1e-4 * k / 2.0f64).sqrt(), // near-critical on the two springs in series
+            length: WallLength::Fixed(length),
+        },
+    );
     let mut s = settings(1e-7);
     s.skin = 0.3 * a;
     let mut w = World::new(p, vec![floor(law), lid], law, s);
     w.run(200_000).unwrap();
     let load = pressure * length;
-    assert!(rel_err(w.walls[1].force.y, load) < 1e-6, "lid force {} vs p·L {load}", w.walls[1].force.y);
-    assert!(rel_err(-w.walls[0].force.y, load) < 1e-6, "floor force {}", w.walls[0].force.y);
+    assert!(
+        rel_err(w.walls[1].force.y, load) < 1e-6,
+        "lid force {} vs p·L {load}",
+        w.walls[1].force.y
+    );
+    assert!(
+        rel_err(-w.walls[0].force.y, load) < 1e-6,
+        "floor force {}",
+        w.walls[0].force.y
+    );
     // Each contact is a spring k in series: the lid sits 2·(p L/k) below 2a.
     let z = w.walls[1].point().y;
     assert!(rel_err(2.0 * a - z, 2.0 * load / k) < 1e-6, "lid at {z}");
@@ -100,7 +142,11 @@ fn contact_history_is_created_at_first_touch_and_deleted_when_the_overlap_return
             assert!(w.pairs.history[0].delta_max > 0.0);
             was_touching = true;
         } else if was_touching {
-            assert_eq!(w.pairs.history[0], Default::default(), "history deleted at separation");
+            assert_eq!(
+                w.pairs.history[0],
+                Default::default(),
+                "history deleted at separation"
+            );
             return;
         }
     }
