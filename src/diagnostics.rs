@@ -16,6 +16,12 @@ pub enum Failure {
         overlap: f64,
         /// δ / min(a_i, a_j).
         ratio: f64,
+        /// Normal approach speed of the pair, m/s (positive approaching).
+        approach_speed: f64,
+        /// The overlap a collision at `approach_speed` would reach by itself on the loading
+        /// spring, v·√(m12/k_load), m: when it is near the limit, the impact (the loading) is too
+        /// violent, not the time step too large.
+        impact_overlap: f64,
     },
     /// A particle overlaps a wall by more than the allowed fraction of its radius (or has
     /// crossed it).
@@ -68,11 +74,23 @@ impl fmt::Display for Diagnosis {
             self.step, self.time
         )?;
         match &self.failure {
-            Failure::PairOverlap { i, j, overlap, ratio } => write!(
-                f,
-                "particles {i} and {j} overlap by {overlap:.3e} m = {ratio:.3} of the smaller radius (limit {})",
-                self.overlap_limit
-            )?,
+            Failure::PairOverlap { i, j, overlap, ratio, approach_speed, impact_overlap } => {
+                write!(
+                    f,
+                    "particles {i} and {j} overlap by {overlap:.3e} m = {ratio:.3} of the smaller radius (limit {}); \
+                     they approach at {approach_speed:.3e} m/s, and a collision at that speed alone overlaps by about {impact_overlap:.3e} m",
+                    self.overlap_limit
+                )?;
+                if *impact_overlap > 0.5 * overlap {
+                    return write!(
+                        f,
+                        ".\n  fix: the impact is too fast for this stiffness (the time step {:.3e} s is not the cause): \
+                         slow the loading (lower wall speed or pressure, more wall damping or mass), give particles lower speeds, \
+                         or use stiffer contacts; the limit is simulation.max_overlap",
+                        self.dt
+                    );
+                }
+            }
             Failure::WallOverlap { particle, wall, overlap, ratio } => write!(
                 f,
                 "particle {particle} overlaps wall '{wall}' by {overlap:.3e} m = {ratio:.3} of its radius (limit {})",

@@ -336,11 +336,22 @@ impl World {
         let limit = self.settings.max_overlap;
         if ratio > limit {
             let [i, j] = self.pairs.pairs[pair];
+            let p = &self.particles;
+            let (a, b) = (i as usize, j as usize);
+            let n = (p.pos[a] - p.pos[b]).normalize_or_zero();
+            let approach_speed = -(p.vel[a] - p.vel[b]).dot(n);
+            let m12 = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
+            let k_load = match self.law.normal {
+                contact::NormalModel::Linear(l) => l.k,
+                contact::NormalModel::Luding(l) => l.k1,
+            };
             return Err(self.diagnosis(Failure::PairOverlap {
                 i,
                 j,
                 overlap: self.outcomes[pair].overlap,
                 ratio,
+                approach_speed,
+                impact_overlap: approach_speed.abs() * (m12 / k_load).sqrt(),
             }));
         }
         if ratio.is_nan() {

@@ -336,3 +336,51 @@ fn every_shipped_scenario_passes_check() {
     }
     assert!(checked >= 2, "scenarios/ holds the example scenarios");
 }
+
+#[test]
+fn ctrl_c_stops_a_run_with_complete_outputs() {
+    let text = GOOD.replace("duration = 2e-3", "duration = 100.0");
+    let path = write("ctrlc", &text);
+    let out_dir = path.with_extension("out");
+    let mut child = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out_dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run is under way (a few series rows on disk), then interrupt it.
+    let series = out_dir.join("series.csv");
+    for _ in 0..200 {
+        if std::fs::read_to_string(&series)
+            .map(|s| s.lines().count())
+            .unwrap_or(0)
+            > 3
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(25));
+    }
+    let status = Command::new("kill")
+        .arg("-INT")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    assert!(stderr(&out).contains("interrupted at step"));
+    let rows = std::fs::read_to_string(&series).unwrap();
+    assert!(
+        rows.lines().count() > 3 && rows.ends_with('\n'),
+        "series.csv complete up to the stop"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out_dir.join("final.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        3
+    );
+}

@@ -84,3 +84,29 @@ fn free_fall_under_gravity_is_exact() {
     );
     assert!((w.particles.pos[0].x - 0.1 * t).abs() < 1e-12);
 }
+
+#[test]
+fn a_time_step_beyond_the_stability_bound_is_caught_as_energy_growth() {
+    // Bypassing the scenario check: a contact pair integrated at 1.05× the critical step grows
+    // exponentially; the energy check sees it long before the overlap limit.
+    let (k, m) = (1e5, 1e-5);
+    let m12 = 0.5 * m;
+    let dt = 1.05 * dem::timestep::critical_dt(k, 0.0, m12);
+    let mut w = head_on(1e-3, m, 1e-3, linear(k, 0.0), dt);
+    let failure = (0..100_000)
+        .find_map(|_| {
+            if let Err(d) = w.step() {
+                return Some(d);
+            }
+            w.check_health(0.05).err()
+        })
+        .expect("the unstable run is stopped");
+    assert!(
+        matches!(
+            failure.failure,
+            dem::diagnostics::Failure::EnergyGrowth { .. }
+        ),
+        "{failure}"
+    );
+    assert!(failure.suggested_dt < dt);
+}
