@@ -301,7 +301,9 @@ fn a_run_that_blows_up_stops_with_a_diagnosis() {
         "stopped at step",
         "particles 0 and 1 overlap",
         "of the smaller radius",
-        "try dt =",
+        "approach at",
+        "the impact is too fast",
+        "fix:",
     ] {
         assert!(err.contains(needle), "diagnosis lacks `{needle}`:\n{err}");
     }
