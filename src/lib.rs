@@ -32,6 +32,7 @@ pub mod neighbours;
 pub mod output;
 pub mod particles;
 pub mod prepare;
+pub mod restart;
 pub mod scenario;
 pub mod timestep;
 pub mod walls;

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use crate::contact::ContactHistory;
 
 /// Candidate pairs `(i, j)` with `i < j`, sorted, and the per-pair state kept between steps.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairList {
     /// Pair index → (i, j), i < j, sorted lexicographically.
     pub pairs: Vec<[u32; 2]>,

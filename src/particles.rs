@@ -7,7 +7,7 @@ pub const DISK_INERTIA_FACTOR: f64 = 0.5;
 
 /// All particles of a simulation, one array per field (struct of arrays). Index `i` is the
 /// particle's id, stable for the whole run.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     /// Centre position, m.
     pub pos: Vec<DVec2>,

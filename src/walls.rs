@@ -8,7 +8,7 @@ use crate::contact::{ContactHistory, ContactLaw};
 
 /// How a wall moves. Motion is along the wall's normal; the displacement `u` is measured from
 /// its initial line, positive into the domain (so a top wall moving down has u > 0).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallControl {
     /// Stays where it is.
     Fixed,
@@ -41,7 +41,7 @@ pub enum WallControl {
 }
 
 /// The length over which a stress-controlled wall carries its pressure.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallLength {
     /// A fixed length, m.
     Fixed(f64),
@@ -51,7 +51,7 @@ pub enum WallLength {
 }
 
 /// One wall and its measured state.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     /// Name used in outputs (`wall_<name>_x` …).
     pub name: String,

@@ -12,7 +12,7 @@ use crate::particles::Particles;
 use crate::walls::{self, Wall, WallControl};
 
 /// What one candidate pair did in the last step (zero when it does not touch).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairOutcome {
     /// Force on i (on j it is the negative), N.
     pub force: DVec2,
@@ -29,7 +29,7 @@ pub struct PairOutcome {
 }
 
 /// Settings of a world that are not state.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
     /// Time step Δt, s.
     pub dt: f64,
@@ -67,7 +67,7 @@ impl Energies {
 }
 
 /// A 2D DEM world: particles, walls, contact law, neighbour list, clock.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct World {
     /// Particles.
     pub particles: Particles,

@@ -10,4 +10,5 @@ mod energy;
 mod friction;
 mod luding_law;
 mod neighbour_search;
+mod restart;
 mod walls;

@@ -27,7 +27,7 @@ pub enum FrictionLoad {
 }
 
 /// Per-contact tangential history.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TangentialHistory {
     /// Spring length ξ along t, m.
     pub xi: f64,
@@ -93,7 +93,7 @@ impl TangentialLaw for Frictionless {
 /// trial force drops below μd·N and the contact sticks. With the paper's order the trial force
 /// after a reset equals the dynamic limit exactly, so a sliding contact never returns to
 /// sticking when it should (a sliding disk would never start rolling).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CoulombFriction {
     /// Tangential spring kt, N/m. 0 = purely viscous friction capped at μd·N.
     pub kt: f64,

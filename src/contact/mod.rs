@@ -16,7 +16,7 @@ pub use normal::{LinearNormal, LudingNormal, NormalForce, NormalLaw};
 use glam::DVec2;
 
 /// The normal part of a contact law.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum NormalModel {
     /// Linear spring-dashpot.
     Linear(LinearNormal),
@@ -58,7 +58,7 @@ impl NormalModel {
 }
 
 /// A full contact law: normal part plus optional friction.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactLaw {
     /// Normal force law.
     pub normal: NormalModel,
@@ -89,7 +89,7 @@ macro_rules! dispatch_law {
 
 /// History of one contact: created (zeroed) at first touch, deleted when the overlap returns to
 /// zero (§2.5).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactHistory {
     /// Largest overlap of this contact δmax (as rewritten by the adhesive branch), m.
     pub delta_max: f64,

@@ -36,7 +36,7 @@ pub trait NormalLaw: Sync + Send {
 }
 
 /// Linear spring-dashpot: f^n = k δ + γn v_n ([L08] eq. 3).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LinearNormal {
     /// Spring stiffness k, N/m.
     pub k: f64,
@@ -86,7 +86,7 @@ impl NormalLaw for LinearNormal {
 /// * With kc = 0 the adhesive branch is f^hys = 0 and the same update moves δ0 to the current
 ///   overlap, so a pair that separates in the zero-force window and comes back reloads from
 ///   where it is (§2.5).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LudingNormal {
     /// Loading (plastic) stiffness k1, N/m.
     pub k1: f64,
@@ -107,7 +107,8 @@ impl LudingNormal {
     pub fn new(k1: f64, k2: f64, kc: f64, gamma: f64, phi_f: Option<f64>) -> Self {
         let dstar_per_a12 = match phi_f {
             Some(phi) => k2 / (k2 - k1) * phi,
-            None => f64::INFINITY,
+            // No limit (f64::MAX rather than ∞ so that restart files stay valid JSON).
+            None => f64::MAX,
         };
         Self {
             k1,

@@ -1,0 +1,50 @@
+//! Restart files: the whole state of a [`World`] (particles, walls and their control, contact
+//! history, neighbour list, clock, energy bookkeeping) as JSON. Floating-point numbers are
+//! written in their shortest exact form, so a run resumed from a restart continues bit for bit
+//! as if it had never stopped.
+
+use std::path::Path;
+
+use anyhow::Context;
+
+use crate::world::World;
+
+/// Format tag written into every restart file.
+pub const FORMAT: &str = "dem-restart-1";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RestartFile {
+    format: String,
+    world: World,
+}
+
+/// Writes `world` to `path` (atomically: a temporary file renamed into place).
+pub fn save(world: &World, path: &Path) -> anyhow::Result<()> {
+    let file = RestartFile {
+        format: FORMAT.to_string(),
+        world: world.clone(),
+    };
+    let tmp = path.with_extension("tmp");
+    let text = serde_json::to_string(&file).context("cannot encode the restart state")?;
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Reads a world from a restart file.
+pub fn load(path: &Path) -> anyhow::Result<World> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the restart file {}", path.display()))?;
+    let file: RestartFile = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a dem restart file ({FORMAT}); make one with `dem prepare` or `dem run --restart-out`",
+            path.display()
+        )
+    })?;
+    anyhow::ensure!(
+        file.format == FORMAT,
+        "{} has format {}, this dem reads {FORMAT}",
+        path.display(),
+        file.format
+    );
+    Ok(file.world)
+}

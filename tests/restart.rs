@@ -1,0 +1,46 @@
+//! Restart files: a run stopped and resumed continues bit-identically.
+
+use dem::bench::{bench_world, BenchLaw};
+use dem::scenario::generate::Rng;
+use dem::walls::{WallControl, WallLength};
+use dem::world::World;
+use dem::DVec2;
+
+/// The jammed benchmark packing, cohesive and frictional, with random velocities, a cosine
+/// top wall and a stress-controlled right wall.
+fn scene() -> World {
+    let mut w = bench_world(1950, BenchLaw::LudingCohesionFriction);
+    let mut rng = Rng::new(9);
+    for v in &mut w.particles.vel {
+        *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.2;
+    }
+    w.set_wall_control(1, WallControl::Stress { pressure: 100.0, mass: 1e-3, damping: 5.0, length: WallLength::Between(2, 3) });
+    w.set_wall_control(3, WallControl::Cosine { travel: 0.01, period: 0.05, start: 0.0 });
+    w
+}
+
+#[test]
+fn a_run_resumed_from_a_restart_file_continues_bit_identically() {
+    let mut whole = scene();
+    whole.run(3000).unwrap();
+    let mut first = scene();
+    first.run(1500).unwrap();
+    let path = std::env::temp_dir().join(format!("dem-restart-test-{}.json", std::process::id()));
+    dem::restart::save(&first, &path).unwrap();
+    drop(first);
+    let mut resumed = dem::restart::load(&path).unwrap();
+    resumed.run(1500).unwrap();
+    assert!(whole.contact_count() > 100 && whole.neighbour_builds > 1);
+    let bits = |w: &World| -> Vec<u64> {
+        let p = &w.particles;
+        (0..p.len())
+            .flat_map(|i| [p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i]])
+            .chain(w.walls.iter().flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]))
+            .chain([w.time, w.work_in])
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert!(bits(&whole) == bits(&resumed), "the resumed run differs");
+    assert_eq!(whole.pairs, resumed.pairs);
+    let _ = std::fs::remove_file(path);
+}
