@@ -12,6 +12,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 use crate::bench::{self, BenchLaw};
+use crate::biaxial;
 use crate::contact::NormalModel;
 use crate::diagnostics::Diagnosis;
 use crate::output::{self, SeriesWriter};
@@ -52,6 +53,12 @@ pub enum Command {
         /// Worker threads (default: all cores). Results are bit-identical for any number.
         #[arg(long)]
         threads: Option<usize>,
+        /// Biaxial scenarios: resume a stopped loading from its restart file (OUT/restart.json).
+        #[arg(long)]
+        resume: Option<PathBuf>,
+        /// Biaxial scenarios: folder of cached preparations (default: OUT/../preparations).
+        #[arg(long)]
+        prep_cache: Option<PathBuf>,
     },
     /// Time the step on a jammed packing; prints ns per particle-step.
     Bench {
@@ -86,7 +93,7 @@ pub fn main() -> ExitCode {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let command = cli.command.unwrap_or_else(|| {
         eprintln!("no command given: running the default scenario, as `dem run {DEFAULT_SCENARIO} --out out/compression` (see `dem --help`)");
-        Command::Run { scenario: DEFAULT_SCENARIO.into(), out: "out/compression".into(), threads: None }
+        Command::Run { scenario: DEFAULT_SCENARIO.into(), out: "out/compression".into(), threads: None, resume: None, prep_cache: None }
     });
     match command {
         Command::Check { scenario } => match Scenario::load(&scenario) {
@@ -100,13 +107,24 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             scenario,
             out,
             threads,
+            resume,
+            prep_cache,
         } => {
             let scenario = match Scenario::load(&scenario) {
                 Ok(s) => s,
                 Err(e) => return Ok(bad_input(&e)),
             };
             let pool = thread_pool(threads)?;
-            pool.install(|| run_headless(&scenario, &out))
+            if scenario.spec.biaxial.is_some() {
+                let cache = prep_cache.unwrap_or_else(|| biaxial::default_cache(&out));
+                pool.install(|| run_biaxial(&scenario, &out, &cache, resume.as_deref()))
+            } else {
+                anyhow::ensure!(
+                    resume.is_none() && prep_cache.is_none(),
+                    "--resume and --prep-cache apply to [biaxial] scenarios only"
+                );
+                pool.install(|| run_headless(&scenario, &out))
+            }
         }
         Command::Bench {
             n,
@@ -238,9 +256,27 @@ pub fn check_report(s: &Scenario) -> String {
         s.dt_critical / s.dt,
         s.collision_time / s.dt
     );
+    if let Some(b) = &s.spec.biaxial {
+        let _ = writeln!(
+            r,
+            "biaxial       prepare at p = {} N/m (frictionless, cohesionless), then load: top wall to ε_zz = −{} on a cosine of period {} s, right wall at p",
+            b.pressure, b.final_strain, b.period
+        );
+        let i = biaxial::inertial_number(s);
+        let _ = writeln!(
+            r,
+            "              peak inertial number I = {i:.2e} ({}); preparation key {}",
+            if i <= 1e-3 {
+                "quasi-static, ≤ 1e-3"
+            } else {
+                "NOT quasi-static: raise biaxial.period"
+            },
+            biaxial::preparation_key(s)
+        );
+    }
     let _ = writeln!(
         r,
-        "run           {} steps ({} s), a series row every {} steps",
+        "run           {} steps ({:.4e} s), a series row every {} steps",
         s.steps,
         s.steps as f64 * s.dt,
         s.output_every
@@ -264,13 +300,7 @@ fn run_headless(s: &Scenario, out: &Path) -> anyhow::Result<ExitCode> {
             s.dt, s.collision_time
         );
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second Ctrl-C while we flush should not be swallowed silently; ignore install errors
-        // (a handler may already exist when run inside a test harness).
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
+    let stop = install_ctrlc();
     let mut world = s.world();
     let series_path = out.join("series.csv");
     let mut series = SeriesWriter::create(&series_path, &world)
@@ -307,7 +337,7 @@ fn run_headless(s: &Scenario, out: &Path) -> anyhow::Result<ExitCode> {
     match end {
         End::Done => {
             eprintln!(
-                "done: {} steps, {} s simulated; wrote {} and {}",
+                "done: {} steps, {:.4e} s simulated; wrote {} and {}",
                 world.step,
                 world.time,
                 series_path.display(),
@@ -328,6 +358,48 @@ fn run_headless(s: &Scenario, out: &Path) -> anyhow::Result<ExitCode> {
             eprintln!(
                 "error: {d}\n  the state at the stop is in {}",
                 final_path.display()
+            );
+            Ok(ExitCode::from(3))
+        }
+    }
+}
+
+fn install_ctrlc() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // Ignore install errors (a handler may already exist, e.g. inside a test harness).
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    stop
+}
+
+fn run_biaxial(
+    s: &Scenario,
+    out: &Path,
+    cache: &Path,
+    resume: Option<&Path>,
+) -> anyhow::Result<ExitCode> {
+    let stop = install_ctrlc();
+    eprintln!(
+        "biaxial test: preparation cached in {} (key {})",
+        cache.display(),
+        biaxial::preparation_key(s)
+    );
+    match biaxial::run(s, out, cache, resume, &stop, true)? {
+        biaxial::End::Done(summary) => {
+            eprintln!(
+                "done: peak σzz − σxx = {:.4} N/m at ε_zz = −{:.4}; wrote {}/series.csv, summary.json, final.csv, restart.json",
+                summary.peak_deviator, summary.peak_strain, out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        biaxial::End::Interrupted => {
+            eprintln!("interrupted: outputs complete up to here; resume with `dem run {} --out {} --resume {}/restart.json`", s.path.display(), out.display(), out.display());
+            Ok(ExitCode::from(130))
+        }
+        biaxial::End::BlewUp(d) => {
+            eprintln!(
+                "error: {d}\n  the state at the stop is in {}/final.csv and restart.json",
+                out.display()
             );
             Ok(ExitCode::from(3))
         }

@@ -23,11 +23,14 @@
 //! checks the TOML input, [`output`] writes CSV, [`timestep`] holds the analytic collision and
 //! stability formulas, [`cli`] is the `dem` program.
 
+pub mod analysis;
 pub mod bench;
+pub mod biaxial;
 pub mod cli;
 pub mod contact;
 pub mod diagnostics;
 pub mod integrate;
+pub mod measure;
 pub mod neighbours;
 pub mod output;
 pub mod particles;

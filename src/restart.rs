@@ -16,13 +16,27 @@ pub const FORMAT: &str = "dem-restart-1";
 struct RestartFile {
     format: String,
     world: World,
+    /// State of the experiment driving the world (e.g. the biaxial test's reference lengths
+    /// and the rows so far), if any.
+    #[serde(default)]
+    experiment: Option<serde_json::Value>,
 }
 
 /// Writes `world` to `path` (atomically: a temporary file renamed into place).
 pub fn save(world: &World, path: &Path) -> anyhow::Result<()> {
+    save_with(world, None, path)
+}
+
+/// Writes `world` and an experiment's state to `path`.
+pub fn save_with(
+    world: &World,
+    experiment: Option<serde_json::Value>,
+    path: &Path,
+) -> anyhow::Result<()> {
     let file = RestartFile {
         format: FORMAT.to_string(),
         world: world.clone(),
+        experiment,
     };
     let tmp = path.with_extension("tmp");
     let text = serde_json::to_string(&file).context("cannot encode the restart state")?;
@@ -32,6 +46,11 @@ pub fn save(world: &World, path: &Path) -> anyhow::Result<()> {
 
 /// Reads a world from a restart file.
 pub fn load(path: &Path) -> anyhow::Result<World> {
+    Ok(load_with(path)?.0)
+}
+
+/// Reads a world and the experiment state saved with it.
+pub fn load_with(path: &Path) -> anyhow::Result<(World, Option<serde_json::Value>)> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the restart file {}", path.display()))?;
     let file: RestartFile = serde_json::from_str(&text).with_context(|| {
@@ -46,5 +65,5 @@ pub fn load(path: &Path) -> anyhow::Result<World> {
         path.display(),
         file.format
     );
-    Ok(file.world)
+    Ok((file.world, file.experiment))
 }

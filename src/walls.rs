@@ -71,6 +71,9 @@ pub struct Wall {
     pub law: ContactLaw,
     /// Force of the particles on the wall in the last step, N.
     pub force: DVec2,
+    /// Σ over this wall's contacts of (r_p − c) ⊗ f_p (xx, zz, xz), N m: the wall contacts'
+    /// part of the stress virial, c the contact point on the wall, f_p the force on the particle.
+    pub virial: [f64; 3],
     /// Candidate particles (sorted) and their contact history with this wall.
     pub candidates: Vec<u32>,
     /// History per candidate.
@@ -90,6 +93,7 @@ impl Wall {
             control: WallControl::Fixed,
             law,
             force: DVec2::ZERO,
+            virial: [0.0; 3],
             candidates: Vec::new(),
             history: Vec::new(),
         }

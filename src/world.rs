@@ -606,6 +606,7 @@ fn wall_forces<N: NormalLaw, T: TangentialLaw>(
     let v_wall = w.velocity * n;
     let plane = w.origin.dot(n) + w.offset;
     let mut total = DVec2::ZERO;
+    let mut virial = [0.0; 3];
     for (&c, h) in w.candidates.iter().zip(w.history.iter_mut()) {
         let c = c as usize;
         let a = p.radius[c];
@@ -633,6 +634,11 @@ fn wall_forces<N: NormalLaw, T: TangentialLaw>(
         p.force[c] += out.force;
         p.torque[c] += out.torque_i;
         total -= out.force;
+        let l = dist * n; // r_p − c
+        virial[0] += l.x * out.force.x;
+        virial[1] += l.y * out.force.y;
+        virial[2] += 0.5 * (l.x * out.force.y + l.y * out.force.x);
     }
     w.force = total;
+    w.virial = virial;
 }

@@ -14,8 +14,23 @@ fn scene() -> World {
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.2;
     }
-    w.set_wall_control(1, WallControl::Stress { pressure: 100.0, mass: 1e-3, damping: 5.0, length: WallLength::Between(2, 3) });
-    w.set_wall_control(3, WallControl::Cosine { travel: 0.01, period: 0.05, start: 0.0 });
+    w.set_wall_control(
+        1,
+        WallControl::Stress {
+            pressure: 100.0,
+            mass: 1e-3,
+            damping: 5.0,
+            length: WallLength::Between(2, 3),
+        },
+    );
+    w.set_wall_control(
+        3,
+        WallControl::Cosine {
+            travel: 0.01,
+            period: 0.05,
+            start: 0.0,
+        },
+    );
     w
 }
 
@@ -34,8 +49,16 @@ fn a_run_resumed_from_a_restart_file_continues_bit_identically() {
     let bits = |w: &World| -> Vec<u64> {
         let p = &w.particles;
         (0..p.len())
-            .flat_map(|i| [p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i]])
-            .chain(w.walls.iter().flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]))
+            .flat_map(|i| {
+                [
+                    p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i],
+                ]
+            })
+            .chain(
+                w.walls
+                    .iter()
+                    .flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]),
+            )
             .chain([w.time, w.work_in])
             .map(f64::to_bits)
             .collect()

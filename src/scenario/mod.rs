@@ -226,7 +226,10 @@ impl Ctx {
             ));
         }
         let particles = self.particles(&spec.particles)?;
-        let walls = self.walls(&spec.walls, &law)?;
+        let walls = match &spec.biaxial {
+            Some(b) => self.biaxial_walls(b, &spec, &law)?,
+            None => self.walls(&spec.walls, &law)?,
+        };
         self.check_initial_overlaps(&particles, &walls, max_overlap)?;
 
         // Time step: the stiffest spring and the smallest pair mass bound it.
@@ -277,11 +280,19 @@ impl Ctx {
                 ),
             ));
         }
-        let duration = self.positive(
-            "simulation.duration",
-            sim.duration,
-            "the simulated time in seconds",
-        )?;
+        let duration = match (sim.duration, &spec.biaxial) {
+            (Some(d), _) => {
+                self.positive("simulation.duration", d, "the simulated time in seconds")?
+            }
+            (None, Some(b)) => 0.5 * b.period,
+            (None, None) => {
+                return Err(self.err(
+                    "simulation",
+                    "missing field `duration`",
+                    "add `duration = …` (seconds) to [simulation]",
+                ))
+            }
+        };
         let interval = self.positive(
             "simulation.output_interval",
             sim.output_interval,
@@ -649,6 +660,61 @@ impl Ctx {
             walls.push(Wall::new(&w.name, p, n, wall_law).with_control(control));
         }
         Ok(walls)
+    }
+
+    /// The biaxial box: four frictionless, cohesionless walls on the generation region.
+    fn biaxial_walls(
+        &self,
+        b: &BiaxialSpec,
+        spec: &ScenarioSpec,
+        law: &ContactLaw,
+    ) -> Res<Vec<Wall>> {
+        if !spec.walls.is_empty() {
+            return Err(self.err(
+                "walls",
+                "a [biaxial] scenario makes its own four walls from particles.generate.region",
+                "remove the [[walls]] tables",
+            ));
+        }
+        let Some(g) = &spec.particles.generate else {
+            return Err(self.err("particles", "a [biaxial] scenario needs [particles.generate]: its region is the initial box", "replace [[particles.list]] by [particles.generate] with count, radius, seed, region"));
+        };
+        let f = |name: &str| format!("biaxial.{name}");
+        self.positive(&f("pressure"), b.pressure, "the side pressure in N/m")?;
+        self.positive(&f("period"), b.period, "the cosine period T in seconds")?;
+        self.positive(&f("wall_mass"), b.wall_mass, "the wall mass in kg")?;
+        self.non_negative(
+            &f("wall_damping"),
+            b.wall_damping,
+            "the wall damping in kg/s",
+        )?;
+        self.positive(
+            &f("relaxed_kinetic_ratio"),
+            b.relaxed_kinetic_ratio,
+            "the kinetic/elastic energy ratio that counts as relaxed",
+        )?;
+        self.positive(
+            &f("preparation_max_time"),
+            b.preparation_max_time,
+            "the longest preparation in seconds",
+        )?;
+        if !(b.final_strain > 0.0 && b.final_strain < 0.5) {
+            return Err(self.err(
+                &f("final_strain"),
+                format!("final_strain = {} is outside (0, 0.5)", b.final_strain),
+                "give the vertical compression at the end as a fraction, e.g. 0.15 for 15 %",
+            ));
+        }
+        let [x0, y0, x1, y1] = g.region;
+        let mut wall_law = *law;
+        wall_law.friction = None;
+        wall_law.normal = wall_law.normal.without_cohesion();
+        Ok(vec![
+            Wall::new("left", DVec2::new(x0, y0), DVec2::X, wall_law),
+            Wall::new("right", DVec2::new(x1, y0), -DVec2::X, wall_law),
+            Wall::new("bottom", DVec2::new(x0, y0), DVec2::Y, wall_law),
+            Wall::new("top", DVec2::new(x0, y1), -DVec2::Y, wall_law),
+        ])
     }
 
     fn check_initial_overlaps(&self, p: &Particles, walls: &[Wall], limit: f64) -> Res<()> {

@@ -23,6 +23,56 @@ pub struct ScenarioSpec {
     /// The walls (none by default).
     #[serde(default)]
     pub walls: Vec<WallSpec>,
+    /// The paper's biaxial test (preparation, then loading). With it, the four walls are made
+    /// from `particles.generate.region` and `[[walls]]` must be absent.
+    pub biaxial: Option<BiaxialSpec>,
+}
+
+/// `[biaxial]`: frictionless isotropic preparation at `pressure`, then loading with the
+/// `[contact]` law: left and bottom walls fixed, top wall on the cosine down to `final_strain`,
+/// right wall held at `pressure`. Walls are frictionless and cohesionless (as in the paper).
+#[derive(Clone, Debug, Deserialize, PartialEq, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BiaxialSpec {
+    /// Side pressure p, N/m: the preparation pressure and the right wall's pressure in loading.
+    pub pressure: f64,
+    /// Vertical strain at the end of loading, |ε_zz| (0.15 = 15 % compression). Default 0.15.
+    #[serde(default = "default_final_strain")]
+    pub final_strain: f64,
+    /// Period T of the cosine, s; the top wall moves for T/2. The peak strain rate is
+    /// final_strain·π/T; choose T so the inertial number I = ε̇ d √(ρ/p) stays ≲ 1e-3
+    /// (`dem check` prints it).
+    pub period: f64,
+    /// Mass of each moving wall, kg. Default 1e-3.
+    #[serde(default = "default_wall_mass")]
+    pub wall_mass: f64,
+    /// Damping of each moving wall, kg/s. Default 5 (near-critical for 1e-3 kg on a packing
+    /// of k2 = 1e5 N/m: 2√(m_w k2) ≈ 20; 5 leaves the wall slightly underdamped but fast).
+    #[serde(default = "default_wall_damping")]
+    pub wall_damping: f64,
+    /// The preparation is relaxed when kinetic energy < this × elastic energy and both wall
+    /// stresses are within 1 % of p. Default 1e-2.
+    #[serde(default = "default_kinetic_ratio")]
+    pub relaxed_kinetic_ratio: f64,
+    /// Longest preparation, s, before giving up. Default 0.5.
+    #[serde(default = "default_prep_time")]
+    pub preparation_max_time: f64,
+}
+
+fn default_final_strain() -> f64 {
+    0.15
+}
+fn default_wall_mass() -> f64 {
+    1e-3
+}
+fn default_wall_damping() -> f64 {
+    5.0
+}
+fn default_kinetic_ratio() -> f64 {
+    1e-2
+}
+fn default_prep_time() -> f64 {
+    0.5
 }
 
 /// `[simulation]`
@@ -32,8 +82,9 @@ pub struct SimulationSpec {
     /// Time step Δt, s, or `"auto"` = t_c/50 with t_c the collision time of the stiffest
     /// spring (k2) and the smallest pair mass. Required.
     pub dt: TimeStepSpec,
-    /// Simulated time, s. Required.
-    pub duration: f64,
+    /// Simulated time, s. Required, except for a biaxial test where it defaults to T/2 (the
+    /// whole loading).
+    pub duration: Option<f64>,
     /// Time between rows of `series.csv`, s. Required.
     pub output_interval: f64,
     /// Gravity [gx, gy], m/s². Default [0, 0].
@@ -138,7 +189,7 @@ pub struct ParticleSpec {
 }
 
 /// Randomly placed particles without overlap.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GenerateSpec {
     /// Number of particles.

@@ -1,0 +1,296 @@
+//! The paper's biaxial test (§2.2–3.3; protocol in contact-model.md §5): frictionless isotropic
+//! preparation, then loading with friction and cohesion, measured every output interval.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{self, Row, Summary};
+use crate::contact::{ContactLaw, NormalModel};
+use crate::diagnostics::Diagnosis;
+use crate::measure::{self, BoxState};
+use crate::prepare::{self, Compression};
+use crate::restart;
+use crate::scenario::{BiaxialSpec, Scenario};
+use crate::walls::{WallControl, WallLength};
+use crate::world::World;
+
+/// The loading's reference state and the rows measured so far (kept in restart files).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Loading {
+    /// Box width at the start of loading, m.
+    pub x0: f64,
+    /// Box height at the start of loading, m.
+    pub z0: f64,
+    /// Time at the start of loading, s.
+    pub t0: f64,
+    /// Step at the start of loading.
+    pub step0: u64,
+    /// Area fraction after preparation.
+    pub area_fraction_prepared: f64,
+    /// Rows so far.
+    pub rows: Vec<Row>,
+}
+
+/// How a biaxial run ended.
+#[derive(Debug)]
+pub enum End {
+    /// Loading finished; its summary.
+    Done(Box<Summary>),
+    /// Stopped by Ctrl-C; `restart.json` resumes it.
+    Interrupted,
+    /// Blew up.
+    BlewUp(Diagnosis),
+}
+
+fn spec(s: &Scenario) -> &BiaxialSpec {
+    s.spec.biaxial.as_ref().expect("a biaxial scenario")
+}
+
+/// A stable key of everything the preparation depends on (FNV-1a of its canonical JSON), so
+/// runs that differ only in friction, cohesion or loading rate share one preparation.
+pub fn preparation_key(s: &Scenario) -> String {
+    let b = spec(s);
+    let normal = s.law.normal.without_cohesion();
+    let key = serde_json::json!({
+        "particles": serde_json::to_value(&s.spec.particles.generate).unwrap_or_default(),
+        "density": s.spec.particles.density,
+        "normal": serde_json::to_value(normal).unwrap_or_default(),
+        "pressure": b.pressure, "wall_mass": b.wall_mass, "wall_damping": b.wall_damping,
+        "ratio": b.relaxed_kinetic_ratio, "max_time": b.preparation_max_time,
+        "dt": s.dt, "skin": s.settings.skin, "max_overlap": s.settings.max_overlap,
+        "version": 1,
+    })
+    .to_string();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in key.bytes() {
+        h ^= byte as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The preparation's law: the scenario's normal law without cohesion, no friction.
+fn preparation_law(law: &ContactLaw) -> ContactLaw {
+    ContactLaw {
+        normal: law.normal.without_cohesion(),
+        friction: None,
+    }
+}
+
+/// The prepared (relaxed) packing: from `cache/prep-<key>.json` when present, else made by
+/// frictionless, cohesionless isotropic compression at p and saved there.
+pub fn prepared(s: &Scenario, cache: &Path) -> anyhow::Result<World> {
+    let path = cache.join(format!("prep-{}.json", preparation_key(s)));
+    if path.exists() {
+        return restart::load(&path);
+    }
+    let b = spec(s);
+    let mut w = s.world();
+    w.law = preparation_law(&s.law);
+    let c = Compression {
+        pressure: b.pressure,
+        wall_mass: b.wall_mass,
+        wall_damping: b.wall_damping,
+        kinetic_ratio: b.relaxed_kinetic_ratio,
+        stress_tolerance: 0.01,
+        check_every: ((1e-3 / s.dt).round() as u64).max(1),
+        max_steps: (b.preparation_max_time / s.dt).round() as u64,
+    };
+    let relaxed = prepare::compress_box(&mut w, &c)
+        .map_err(|d| anyhow::anyhow!("the preparation blew up: {d}"))?;
+    anyhow::ensure!(
+        relaxed.converged,
+        "{}: the preparation did not relax within biaxial.preparation_max_time = {} s (kinetic/elastic energy {:.2e}, wanted < {:.2e})\n  fix: raise preparation_max_time, or wall_damping for a calmer compression",
+        s.path.display(),
+        b.preparation_max_time,
+        relaxed.kinetic_ratio,
+        b.relaxed_kinetic_ratio
+    );
+    std::fs::create_dir_all(cache)?;
+    restart::save(&w, &path)?;
+    Ok(w)
+}
+
+/// Turns a prepared world into the start of loading: the scenario's law (friction, cohesion),
+/// right wall at p, top wall on the cosine.
+pub fn start_loading(mut w: World, s: &Scenario) -> (World, Loading) {
+    let b = spec(s);
+    w.law = s.law;
+    let state = measure::measure_box(&w);
+    w.set_wall_control(
+        1,
+        WallControl::Stress {
+            pressure: b.pressure,
+            mass: b.wall_mass,
+            damping: b.wall_damping,
+            length: WallLength::Between(2, 3),
+        },
+    );
+    w.set_wall_control(
+        3,
+        WallControl::Cosine {
+            travel: b.final_strain * state.height,
+            period: b.period,
+            start: w.time,
+        },
+    );
+    let loading = Loading {
+        x0: state.width,
+        z0: state.height,
+        t0: w.time,
+        step0: w.step,
+        area_fraction_prepared: state.area_fraction,
+        rows: Vec::new(),
+    };
+    (w, loading)
+}
+
+/// The measured row of the current state.
+pub fn row(w: &World, l: &Loading) -> (Row, BoxState) {
+    let b = measure::measure_box(w);
+    let row = Row {
+        time: w.time - l.t0,
+        strain_zz: (b.height - l.z0) / l.z0,
+        strain_xx: (b.width - l.x0) / l.x0,
+        strain_v: (b.width * b.height - l.x0 * l.z0) / (l.x0 * l.z0),
+        sigma_xx_wall: b.wall_xx,
+        sigma_zz_wall: b.wall_zz,
+        sigma_xx: b.stress.xx,
+        sigma_zz: b.stress.zz,
+        sigma_xz: b.stress.xz,
+    };
+    (row, b)
+}
+
+const HEADER: &str = "step,time,strain_zz,strain_xx,strain_v,sigma_xx_wall,sigma_zz_wall,sigma_xx,sigma_zz,sigma_xz,sigma_1,sigma_2,sigma_kinetic_xx,sigma_kinetic_zz,area_fraction,coordination,kinetic_energy,rotational_energy,elastic_energy,width,height";
+
+/// Peak inertial number of the loading, I = ε̇_max d̄ √(ρ/p), ε̇_max = final_strain·π/T.
+pub fn inertial_number(s: &Scenario) -> f64 {
+    let b = spec(s);
+    let p = &s.particles;
+    let d = 2.0 * p.radius.iter().sum::<f64>() / p.len() as f64;
+    let rho = p.total_mass() / p.total_area();
+    b.final_strain * std::f64::consts::PI / b.period * d * (rho / b.pressure).sqrt()
+}
+
+/// Runs (or resumes from `resume`) the biaxial test of `s` into `out`: `series.csv`,
+/// `summary.json`, `final.csv`, `restart.json`. Preparations are cached in `cache`.
+pub fn run(
+    s: &Scenario,
+    out: &Path,
+    cache: &Path,
+    resume: Option<&Path>,
+    stop: &AtomicBool,
+    progress: bool,
+) -> anyhow::Result<End> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let series_path = out.join("series.csv");
+    let (mut w, mut loading, mut series) = match resume {
+        Some(path) => {
+            let (w, extra) = restart::load_with(path)?;
+            let loading: Loading = serde_json::from_value(
+                extra.context("the restart file holds no biaxial loading state")?,
+            )?;
+            let series = std::fs::OpenOptions::new()
+                .append(true)
+                .open(&series_path)
+                .with_context(|| format!("cannot append to {}", series_path.display()))?;
+            (w, loading, std::io::BufWriter::new(series))
+        }
+        None => {
+            let (w, loading) = start_loading(prepared(s, cache)?, s);
+            let mut series = std::io::BufWriter::new(std::fs::File::create(&series_path)?);
+            writeln!(series, "{HEADER}")?;
+            (w, loading, series)
+        }
+    };
+    let total = s.steps;
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total),
+        if progress {
+            indicatif::ProgressDrawTarget::stderr()
+        } else {
+            indicatif::ProgressDrawTarget::hidden()
+        },
+    );
+    let end = loop {
+        let done = w.step - loading.step0;
+        if loading.rows.is_empty() || done % s.output_every == 0 || done >= total {
+            let e = match w.check_health(0.05) {
+                Ok(e) => e,
+                Err(d) => break End::BlewUp(d),
+            };
+            let (r, b) = row(&w, &loading);
+            let (s1, s2) = b.stress.principal();
+            writeln!(
+                series,
+                "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+                w.step, r.time, r.strain_zz, r.strain_xx, r.strain_v, r.sigma_xx_wall, r.sigma_zz_wall, r.sigma_xx, r.sigma_zz, r.sigma_xz,
+                s1, s2, b.kinetic_stress.xx, b.kinetic_stress.zz, b.area_fraction, b.coordination, e.kinetic, e.rotational, e.elastic, b.width, b.height
+            )?;
+            series.flush()?;
+            if loading
+                .rows
+                .last()
+                .is_none_or(|last: &Row| last.time < r.time)
+            {
+                loading.rows.push(r);
+            }
+        }
+        if done >= total {
+            break End::Done(Box::default());
+        }
+        if stop.load(Ordering::SeqCst) {
+            break End::Interrupted;
+        }
+        let chunk = s.output_every - done % s.output_every;
+        if let Err(d) = w.run(chunk.min(total - done)) {
+            break End::BlewUp(d);
+        }
+        bar.set_position(w.step - loading.step0);
+    };
+    bar.finish_and_clear();
+    restart::save_with(
+        &w,
+        Some(serde_json::to_value(&loading)?),
+        &out.join("restart.json"),
+    )?;
+    crate::output::write_final(&out.join("final.csv"), &w)?;
+    Ok(match end {
+        End::Done(_) => {
+            let summary = summary(s, &loading);
+            std::fs::write(
+                out.join("summary.json"),
+                serde_json::to_string_pretty(&summary)?,
+            )?;
+            End::Done(Box::new(summary))
+        }
+        other => other,
+    })
+}
+
+/// The summary of a finished loading.
+pub fn summary(s: &Scenario, l: &Loading) -> Summary {
+    let mut sum = analysis::summarize(&l.rows);
+    let b = spec(s);
+    sum.pressure = b.pressure;
+    sum.mu = s.law.friction.map_or(0.0, |f| f.mu_s);
+    if let NormalModel::Luding(n) = s.law.normal {
+        sum.kc = n.kc;
+        sum.kc_over_k2 = n.kc / n.k2;
+    }
+    sum.area_fraction_prepared = l.area_fraction_prepared;
+    sum.inertial_number = inertial_number(s);
+    sum
+}
+
+/// Where a run's preparations are cached by default: `<out>/../preparations`.
+pub fn default_cache(out: &Path) -> PathBuf {
+    out.parent()
+        .map(|p| p.join("preparations"))
+        .unwrap_or_else(|| PathBuf::from("preparations"))
+}
