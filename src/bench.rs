@@ -122,7 +122,7 @@ pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
 }
 
 fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
-    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v4.csv"));
+    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v5.csv"));
     if let Some(found) = read_cache(&cache) {
         return found;
     }
@@ -164,9 +164,15 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         "the benchmark packing relaxes: {relaxed:?}"
     );
     let s = DVec2::new(world.walls[1].point().x, world.walls[3].point().y);
-    let p = world.particles;
-    write_cache(&cache, &p, s);
-    (p, s)
+    // Always hand out the packing as the cache holds it (positions, radii, masses; at rest), so
+    // a fresh and a cached packing are the same.
+    let p = &world.particles;
+    let mut rest = Particles::default();
+    for i in 0..p.len() {
+        rest.push(p.pos[i], DVec2::ZERO, 0.0, p.radius[i], p.mass[i]);
+    }
+    write_cache(&cache, &rest, s);
+    (rest, s)
 }
 
 fn read_cache(path: &std::path::Path) -> Option<(Particles, DVec2)> {

@@ -62,7 +62,7 @@ pub fn preparation_key(s: &Scenario) -> String {
         "pressure": b.pressure, "wall_mass": b.wall_mass, "wall_damping": b.wall_damping,
         "ratio": b.relaxed_kinetic_ratio, "max_time": b.preparation_max_time,
         "dt": s.dt, "skin": s.settings.skin, "max_overlap": s.settings.max_overlap,
-        "version": 1,
+        "version": 2,
     })
     .to_string();
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -219,7 +219,13 @@ pub fn run(
     );
     let end = loop {
         let done = w.step - loading.step0;
-        if loading.rows.is_empty() || done % s.output_every == 0 || done >= total {
+        let due = loading.rows.is_empty() || done % s.output_every == 0 || done >= total;
+        // (A resumed run starts on the row its first part ended with: not written twice.)
+        let fresh = loading
+            .rows
+            .last()
+            .is_none_or(|last: &Row| last.time < w.time - loading.t0);
+        if due && fresh {
             let e = match w.check_health(0.05) {
                 Ok(e) => e,
                 Err(d) => break End::BlewUp(d),
@@ -233,13 +239,7 @@ pub fn run(
                 s1, s2, b.kinetic_stress.xx, b.kinetic_stress.zz, b.area_fraction, b.coordination, e.kinetic, e.rotational, e.elastic, b.width, b.height
             )?;
             series.flush()?;
-            if loading
-                .rows
-                .last()
-                .is_none_or(|last: &Row| last.time < r.time)
-            {
-                loading.rows.push(r);
-            }
+            loading.rows.push(r);
         }
         if done >= total {
             break End::Done(Box::default());

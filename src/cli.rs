@@ -60,6 +60,22 @@ pub enum Command {
         #[arg(long)]
         prep_cache: Option<PathBuf>,
     },
+    /// Run a sweep of biaxial tests (all cores, one folder per run), then fit Mohr circles,
+    /// friction angle and cohesion (`fits.json`, PNG figures).
+    Sweep {
+        /// Sweep file (TOML): `base = "…"` and [[run]] tables.
+        sweep: PathBuf,
+        /// Output folder: OUT/<run>/, OUT/preparations/, OUT/fits.json, OUT/*.png.
+        #[arg(long)]
+        out: PathBuf,
+        /// Run only share K of N (1-based), for batch systems; a later call without --shard
+        /// (or the last shard) fits once every run is done. Runs already done are skipped.
+        #[arg(long, value_parser = crate::sweep::parse_shard)]
+        shard: Option<(usize, usize)>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Time the step on a jammed packing; prints ns per particle-step.
     Bench {
         /// Particle counts (comma separated).
@@ -125,6 +141,34 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 );
                 pool.install(|| run_headless(&scenario, &out))
             }
+        }
+        Command::Sweep {
+            sweep,
+            out,
+            shard,
+            threads,
+        } => {
+            let sweep = crate::sweep::load(&sweep)?;
+            let stop = install_ctrlc();
+            let pool = thread_pool(threads)?;
+            let report = pool.install(|| crate::sweep::run(&sweep, &out, shard, &stop))?;
+            eprintln!("ran {:?}; already done {:?}", report.ran, report.skipped);
+            match report.fits {
+                Some(f) => {
+                    for g in &f.groups {
+                        println!(
+                            "μ = {:<5} kc/k2 = {:<6.3} φ = {:6.2}°  tan φ = {:.3}  sin φ = {:.3}  c = {:.3} N/m  ({} circles)",
+                            g.mu, g.kc_over_k2, g.fit.friction_angle_deg, g.fit.slope_tan_phi, g.fit.sin_phi, g.fit.cohesion, g.fit.circles.len()
+                        );
+                    }
+                    eprintln!("wrote {}/fits.json and the figures", out.display());
+                }
+                None => eprintln!(
+                    "waiting for runs {:?} (other shards); run again without --shard to fit",
+                    report.missing
+                ),
+            }
+            Ok(ExitCode::SUCCESS)
         }
         Command::Bench {
             n,

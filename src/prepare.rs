@@ -16,7 +16,8 @@ pub struct Compression {
     pub wall_damping: f64,
     /// Relaxed when (kinetic + rotational energy) < this × elastic energy. Default 1e-4.
     pub kinetic_ratio: f64,
-    /// ... and both wall stresses are within this fraction of p. Default 1e-2.
+    /// ... and both wall stresses and both normal components of the contact-averaged stress are
+    /// within this fraction of p. Default 1e-2.
     pub stress_tolerance: f64,
     /// Steps between checks of the criterion.
     pub check_every: u64,
@@ -55,16 +56,12 @@ pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagn
         steps += c.check_every;
         let e = world.energies();
         ratio = (e.kinetic + e.rotational) / e.elastic.max(f64::MIN_POSITIVE);
-        let (x, z) = (
-            (world.walls[1].point() - world.walls[0].point()).x,
-            (world.walls[3].point() - world.walls[2].point()).y,
-        );
-        // Wall stresses, compression positive: the particles push the right wall to +x and the
-        // top wall to +y.
-        let sxx = world.walls[1].force.x / z;
-        let szz = world.walls[3].force.y / x;
-        let ok_stress = ((sxx - c.pressure).abs() < c.stress_tolerance * c.pressure)
-            && ((szz - c.pressure).abs() < c.stress_tolerance * c.pressure);
+        // Static equilibrium: the wall stresses equal p, and so does the stress averaged over
+        // the box from the contacts (which differs from the walls' while the packing breathes).
+        let b = crate::measure::measure_box(world);
+        let near = |v: f64| (v - c.pressure).abs() < c.stress_tolerance * c.pressure;
+        let ok_stress =
+            near(b.wall_xx) && near(b.wall_zz) && near(b.stress.xx) && near(b.stress.zz);
         if ratio < c.kinetic_ratio && ok_stress {
             break true;
         }

@@ -344,7 +344,7 @@ fn ctrl_c_stops_a_run_with_complete_outputs() {
     let text = GOOD.replace("duration = 2e-3", "duration = 100.0");
     let path = write("ctrlc", &text);
     let out_dir = path.with_extension("out");
-    let mut child = dem()
+    let child = dem()
         .arg("run")
         .arg(&path)
         .arg("--out")

@@ -3,6 +3,7 @@
 
 mod support;
 
+mod biaxial;
 mod cli;
 mod collisions;
 mod determinism;

@@ -86,6 +86,15 @@ impl Scenario {
         cx.build(spec)
     }
 
+    /// Checks an already parsed (e.g. modified) scenario; `text` is used for error lines.
+    pub fn from_spec(path: impl AsRef<Path>, text: &str, spec: ScenarioSpec) -> Res<Self> {
+        let cx = Ctx {
+            file: path.as_ref().to_path_buf(),
+            text: text.to_string(),
+        };
+        cx.build(spec)
+    }
+
     /// A new world at t = 0.
     pub fn world(&self) -> World {
         World::new(

@@ -50,8 +50,9 @@ pub struct BiaxialSpec {
     /// of k2 = 1e5 N/m: 2√(m_w k2) ≈ 20; 5 leaves the wall slightly underdamped but fast).
     #[serde(default = "default_wall_damping")]
     pub wall_damping: f64,
-    /// The preparation is relaxed when kinetic energy < this × elastic energy and both wall
-    /// stresses are within 1 % of p. Default 1e-2.
+    /// The preparation is relaxed when kinetic energy < this × elastic energy and both the wall
+    /// stresses and the contact-averaged stresses σxx, σzz are within 1 % of p (static
+    /// equilibrium). Default 1e-2.
     #[serde(default = "default_kinetic_ratio")]
     pub relaxed_kinetic_ratio: f64,
     /// Longest preparation, s, before giving up. Default 0.5.

@@ -1,0 +1,305 @@
+//! Sweeps: many biaxial runs that differ in p, μ, kc (or the loading period), run in parallel
+//! (rayon across runs), optionally one share at a time (`--shard K/N`) for batch systems, then
+//! fitted: Mohr circles at peak, the flow function, macroscopic friction angle and cohesion.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use anyhow::Context;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{self, MohrCoulomb, Summary};
+use crate::biaxial;
+use crate::contact::NormalModel;
+use crate::scenario::{Scenario, ScenarioSpec};
+
+/// A sweep file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Free text.
+    #[serde(default)]
+    pub title: String,
+    /// The biaxial scenario the runs modify, relative to the sweep file.
+    pub base: PathBuf,
+    /// The runs.
+    #[serde(rename = "run")]
+    pub runs: Vec<RunSpec>,
+}
+
+/// One run: a name (its folder) and what differs from the base.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Folder name, unique in the sweep.
+    pub name: String,
+    /// Side pressure p, N/m.
+    pub pressure: Option<f64>,
+    /// Friction μ (μs = μd).
+    pub mu: Option<f64>,
+    /// Cohesive stiffness kc, N/m.
+    pub kc: Option<f64>,
+    /// Loading period T, s.
+    pub period: Option<f64>,
+    /// Final vertical strain.
+    pub final_strain: Option<f64>,
+    /// Seed of the particle placement.
+    pub seed: Option<u64>,
+}
+
+/// A loaded sweep: its runs as checked scenarios.
+pub struct Sweep {
+    /// The sweep file.
+    pub path: PathBuf,
+    /// Parsed file.
+    pub spec: SweepSpec,
+    /// One scenario per run, in file order.
+    pub scenarios: Vec<Scenario>,
+}
+
+/// Reads a sweep file and checks every run's scenario.
+pub fn load(path: &Path) -> anyhow::Result<Sweep> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the sweep file {}", path.display()))?;
+    let spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", path.display(), e.message()))?;
+    let base = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
+    let base_text = std::fs::read_to_string(&base)
+        .with_context(|| format!("{}: cannot read base = {}", path.display(), base.display()))?;
+    let base_spec: ScenarioSpec = toml::from_str(&base_text)
+        .map_err(|e| anyhow::anyhow!("{}: {}", base.display(), e.message()))?;
+    anyhow::ensure!(
+        base_spec.biaxial.is_some(),
+        "{}: base {} has no [biaxial] section\n  fix: a sweep varies a biaxial test",
+        path.display(),
+        base.display()
+    );
+    let mut scenarios = Vec::new();
+    for (k, run) in spec.runs.iter().enumerate() {
+        anyhow::ensure!(
+            !run.name.is_empty()
+                && run
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
+            "{}: run[{k}].name = \"{}\" must be a folder name (letters, digits, - _ .)",
+            path.display(),
+            run.name
+        );
+        anyhow::ensure!(
+            spec.runs[..k].iter().all(|o| o.name != run.name),
+            "{}: two runs are named \"{}\"",
+            path.display(),
+            run.name
+        );
+        let mut s = base_spec.clone();
+        apply(&mut s, run);
+        let scenario = Scenario::from_spec(&base, &base_text, s)
+            .map_err(|e| anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()))?;
+        scenarios.push(scenario);
+    }
+    Ok(Sweep {
+        path: path.to_path_buf(),
+        spec,
+        scenarios,
+    })
+}
+
+fn apply(s: &mut ScenarioSpec, run: &RunSpec) {
+    let b = s.biaxial.as_mut().expect("checked");
+    if let Some(p) = run.pressure {
+        b.pressure = p;
+    }
+    if let Some(t) = run.period {
+        b.period = t;
+    }
+    if let Some(e) = run.final_strain {
+        b.final_strain = e;
+    }
+    if let Some(mu) = run.mu {
+        s.contact.mu = Some(mu);
+        s.contact.mu_s = None;
+        s.contact.mu_d = None;
+        if mu > 0.0 && s.contact.kt.is_none() {
+            s.contact.kt = s.contact.k2.map(|k2| 0.2 * k2);
+        }
+    }
+    if let Some(kc) = run.kc {
+        s.contact.kc = Some(kc);
+    }
+    if let (Some(seed), Some(g)) = (run.seed, s.particles.generate.as_mut()) {
+        g.seed = seed;
+    }
+}
+
+/// Which runs a shard `k/n` (1-based k) takes: every n-th, starting at k − 1.
+pub fn shard_members(count: usize, shard: Option<(usize, usize)>) -> Vec<usize> {
+    match shard {
+        None => (0..count).collect(),
+        Some((k, n)) => (0..count).filter(|i| i % n == k - 1).collect(),
+    }
+}
+
+/// Parses `K/N`.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (k, n) = s.split_once('/').ok_or("--shard takes K/N, e.g. 1/4")?;
+    let (k, n): (usize, usize) = (
+        k.parse().map_err(|_| "K is not a number")?,
+        n.parse().map_err(|_| "N is not a number")?,
+    );
+    if n == 0 || k == 0 || k > n {
+        return Err(format!("--shard {k}/{n}: need 1 ≤ K ≤ N"));
+    }
+    Ok((k, n))
+}
+
+/// The fits of a finished sweep (`fits.json`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Fits {
+    /// Sweep title.
+    pub title: String,
+    /// Every run's summary, with its name.
+    pub runs: Vec<(String, Summary)>,
+    /// One Mohr–Coulomb fit per (μ, kc) group with at least two pressures.
+    pub groups: Vec<Group>,
+}
+
+/// Runs that share μ and kc, fitted over their pressures.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Group {
+    /// Friction μ.
+    pub mu: f64,
+    /// kc, N/m.
+    pub kc: f64,
+    /// kc / k2.
+    pub kc_over_k2: f64,
+    /// The fit (slope tan φ, angle, cohesion).
+    pub fit: MohrCoulomb,
+}
+
+/// What a sweep call did.
+pub struct Report {
+    /// Runs finished by this call.
+    pub ran: Vec<String>,
+    /// Runs already done before.
+    pub skipped: Vec<String>,
+    /// Runs of the sweep still missing (other shards).
+    pub missing: Vec<String>,
+    /// The fits, when every run is done.
+    pub fits: Option<Fits>,
+}
+
+/// Runs the pending runs of the shard into `out/<name>/`, then fits when all runs are done.
+pub fn run(
+    sweep: &Sweep,
+    out: &Path,
+    shard: Option<(usize, usize)>,
+    stop: &AtomicBool,
+) -> anyhow::Result<Report> {
+    let cache = out.join("preparations");
+    let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
+    let done = |k: usize| out.join(names[k]).join("summary.json").exists();
+    let members = shard_members(names.len(), shard);
+    let (pending, skipped): (Vec<usize>, Vec<usize>) = members.iter().partition(|&&k| !done(k));
+    // 1. Preparations, one per distinct key, in parallel.
+    let mut keys: Vec<(String, usize)> = pending
+        .iter()
+        .map(|&k| (biaxial::preparation_key(&sweep.scenarios[k]), k))
+        .collect();
+    keys.sort();
+    keys.dedup_by(|a, b| a.0 == b.0);
+    keys.par_iter()
+        .try_for_each(|&(_, k)| biaxial::prepared(&sweep.scenarios[k], &cache).map(|_| ()))?;
+    // 2. Loadings, in parallel.
+    let results: Vec<anyhow::Result<(usize, biaxial::End)>> = pending
+        .par_iter()
+        .map(|&k| {
+            Ok((
+                k,
+                biaxial::run(
+                    &sweep.scenarios[k],
+                    &out.join(names[k]),
+                    &cache,
+                    None,
+                    stop,
+                    false,
+                )?,
+            ))
+        })
+        .collect();
+    let mut ran = Vec::new();
+    for r in results {
+        let (k, end) = r?;
+        match end {
+            biaxial::End::Done(_) => ran.push(names[k].to_string()),
+            biaxial::End::Interrupted => anyhow::bail!(
+                "interrupted during run \"{}\"; run the same command again to finish the sweep",
+                names[k]
+            ),
+            biaxial::End::BlewUp(d) => anyhow::bail!("run \"{}\" blew up: {d}", names[k]),
+        }
+    }
+    let missing: Vec<String> = (0..names.len())
+        .filter(|&k| !done(k))
+        .map(|k| names[k].to_string())
+        .collect();
+    let fits = if missing.is_empty() {
+        Some(fit(sweep, out)?)
+    } else {
+        None
+    };
+    Ok(Report {
+        ran,
+        skipped: skipped.iter().map(|&k| names[k].to_string()).collect(),
+        missing,
+        fits,
+    })
+}
+
+/// Reads every run's summary and fits the (μ, kc) groups; writes `fits.json` and the plots.
+pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
+    let mut runs = Vec::new();
+    for r in &sweep.spec.runs {
+        let path = out.join(&r.name).join("summary.json");
+        let s: Summary = serde_json::from_str(
+            &std::fs::read_to_string(&path)
+                .with_context(|| format!("cannot read {}", path.display()))?,
+        )?;
+        runs.push((r.name.clone(), s));
+    }
+    let mut groups: Vec<Group> = Vec::new();
+    let mut keys: Vec<(f64, f64)> = runs.iter().map(|(_, s)| (s.mu, s.kc)).collect();
+    keys.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    keys.dedup();
+    for (mu, kc) in keys {
+        let circles: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|(_, s)| s.mu == mu && s.kc == kc)
+            .map(|(_, s)| (s.peak_sigma_xx, s.peak_sigma_zz))
+            .collect();
+        if let Some(fit) = analysis::mohr_coulomb(&circles) {
+            let k2 = sweep
+                .scenarios
+                .iter()
+                .find_map(|s| match s.law.normal {
+                    NormalModel::Luding(l) => Some(l.k2),
+                    NormalModel::Linear(l) => Some(l.k),
+                })
+                .unwrap_or(1.0);
+            groups.push(Group {
+                mu,
+                kc,
+                kc_over_k2: kc / k2,
+                fit,
+            });
+        }
+    }
+    let fits = Fits {
+        title: sweep.spec.title.clone(),
+        runs,
+        groups,
+    };
+    std::fs::write(out.join("fits.json"), serde_json::to_string_pretty(&fits)?)?;
+    crate::plots::sweep_plots(sweep, out, &fits)?;
+    Ok(fits)
+}

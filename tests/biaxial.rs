@@ -1,0 +1,206 @@
+//! The biaxial test end to end: stresses from contacts equal the wall stresses in equilibrium,
+//! the virial identity under gravity, a small test from preparation to summary, restart
+//! mid-loading, sweep sharding.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use dem::biaxial;
+use dem::measure::measure_box;
+use dem::scenario::Scenario;
+use dem::DVec2;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dem-biaxial-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn contact_stress_equals_wall_stress_in_a_relaxed_packing() {
+    let s = Scenario::load(data("small-biaxial.toml")).unwrap();
+    let w = biaxial::prepared(&s, &scratch("relaxed")).unwrap();
+    let b = measure_box(&w);
+    // Relaxed to KE < 1e-2 E_el: the dynamic remainder is a fraction of a percent.
+    assert!(
+        (b.stress.xx - b.wall_xx).abs() < 0.02 * b.wall_xx,
+        "σxx contacts {} vs wall {}",
+        b.stress.xx,
+        b.wall_xx
+    );
+    assert!(
+        (b.stress.zz - b.wall_zz).abs() < 0.02 * b.wall_zz,
+        "σzz contacts {} vs wall {}",
+        b.stress.zz,
+        b.wall_zz
+    );
+    assert!(
+        (b.wall_xx - 100.0).abs() < 1.0 && (b.wall_zz - 100.0).abs() < 1.0,
+        "prepared at p = 100 N/m"
+    );
+    assert!(
+        (0.8..0.9).contains(&b.area_fraction),
+        "area fraction {}",
+        b.area_fraction
+    );
+}
+
+#[test]
+fn the_virial_of_a_packing_at_rest_under_gravity_equals_weight_times_height_of_the_centre_of_mass()
+{
+    // Settle the prepared packing under gravity with the lid lifted off: V·σzz = W·z_cm
+    // (the floor at z = 0 carries the weight; contact-model.md §5.2).
+    let s = Scenario::load(data("small-biaxial.toml")).unwrap();
+    let mut w = biaxial::prepared(&s, &scratch("virial")).unwrap();
+    let g = 9.81 * 50.0; // a strong gravity settles it quickly
+    w.settings.gravity = DVec2::new(0.0, -g);
+    w.walls[3].offset -= 0.02; // lift the lid, and keep it there
+    w.set_wall_control(3, dem::walls::WallControl::Fixed);
+    w.law.normal = match w.law.normal {
+        dem::contact::NormalModel::Luding(l) => dem::contact::NormalModel::Luding(
+            dem::contact::LudingNormal::new(l.k1, l.k2, 0.0, 0.5, None),
+        ),
+        other => other,
+    };
+    for _ in 0..60 {
+        w.run(5000).unwrap();
+        let e = w.energies();
+        if e.kinetic + e.rotational < 1e-6 * e.elastic {
+            break;
+        }
+    }
+    let b = measure_box(&w);
+    let p = &w.particles;
+    let weight = p.total_mass() * g;
+    let z_cm = (0..p.len()).map(|i| p.mass[i] * p.pos[i].y).sum::<f64>() / p.total_mass();
+    let virial_zz = b.stress.zz * b.width * b.height;
+    assert!(w.walls[3].force.y == 0.0, "the lid does not touch");
+    assert!(
+        (virial_zz - weight * z_cm).abs() < 2e-3 * weight * z_cm,
+        "V σzz = {virial_zz}, W z_cm = {}",
+        weight * z_cm
+    );
+    // And the floor carries the weight.
+    assert!((-w.walls[2].force.y - weight).abs() < 2e-3 * weight);
+}
+
+#[test]
+fn a_small_biaxial_test_runs_from_preparation_to_summary() {
+    let s = Scenario::load(data("small-biaxial.toml")).unwrap();
+    let out = scratch("small");
+    let end = biaxial::run(
+        &s,
+        &out.join("run"),
+        &out.join("prep"),
+        None,
+        &AtomicBool::new(false),
+        false,
+    )
+    .unwrap();
+    let biaxial::End::Done(summary) = end else {
+        panic!("the run did not finish: {end:?}")
+    };
+    assert!(
+        summary.peak_deviator.is_finite() && summary.peak_deviator > 0.0,
+        "{summary:?}"
+    );
+    assert!(summary.peak_sigma_zz > summary.peak_sigma_xx);
+    // ε_v first falls (compression), then rises (dilatancy).
+    let min_strain = summary.strain_at_min_volume;
+    assert!(
+        min_strain > 0.0 && min_strain < 0.08,
+        "ε_v minimum at e = {min_strain}"
+    );
+    assert!(
+        summary.initial_volumetric_slope < 0.0,
+        "initial slope {}",
+        summary.initial_volumetric_slope
+    );
+    assert!(
+        summary.dilatancy_slope > 0.0,
+        "dilatancy slope {}",
+        summary.dilatancy_slope
+    );
+    // The right wall holds the side pressure through the loading (within the dynamic error of a
+    // fast, small test).
+    let rows = dem::plots::read_columns(&out.join("run/series.csv"), &["sigma_xx_wall"]).unwrap();
+    let mean = rows[0].iter().sum::<f64>() / rows[0].len() as f64;
+    assert!(
+        (mean - 100.0).abs() < 10.0,
+        "mean σxx during loading {mean}, p = 100"
+    );
+    for f in ["series.csv", "summary.json", "final.csv", "restart.json"] {
+        assert!(out.join("run").join(f).exists(), "{f} written");
+    }
+}
+
+#[test]
+fn a_loading_stopped_and_resumed_from_its_restart_file_ends_bit_identically() {
+    let s = Scenario::load(data("small-biaxial-fast.toml")).unwrap();
+    let out = scratch("resume");
+    let prep = out.join("prep");
+    let stop = AtomicBool::new(false);
+    biaxial::run(&s, &out.join("whole"), &prep, None, &stop, false).unwrap();
+    // The same loading, stopped at a third of the way (a shorter duration), then resumed.
+    let text = std::fs::read_to_string(data("small-biaxial-fast.toml")).unwrap();
+    let short = Scenario::from_text(
+        data("small-biaxial-fast.toml"),
+        &text.replace(
+            "output_interval = 4e-4",
+            "output_interval = 4e-4\nduration = 3.2e-3",
+        ),
+    )
+    .unwrap();
+    biaxial::run(&short, &out.join("parts"), &prep, None, &stop, false).unwrap();
+    biaxial::run(
+        &s,
+        &out.join("parts"),
+        &prep,
+        Some(&out.join("parts/restart.json")),
+        &stop,
+        false,
+    )
+    .unwrap();
+    for f in ["final.csv", "summary.json", "series.csv"] {
+        let a = std::fs::read_to_string(out.join("whole").join(f)).unwrap();
+        let b = std::fs::read_to_string(out.join("parts").join(f)).unwrap();
+        assert!(a == b, "{f} differs after resume");
+    }
+}
+
+#[test]
+fn two_shards_merged_equal_the_whole_sweep() {
+    let sweep = dem::sweep::load(&data("small-sweep.toml")).unwrap();
+    let stop = AtomicBool::new(false);
+    let whole = scratch("sweep-whole");
+    let report = dem::sweep::run(&sweep, &whole, None, &stop).unwrap();
+    let fits_whole = report.fits.expect("fits after the whole sweep");
+    let sharded = scratch("sweep-shards");
+    let first = dem::sweep::run(&sweep, &sharded, Some((1, 2)), &stop).unwrap();
+    assert!(first.fits.is_none() && first.ran.len() == 2 && first.missing.len() == 2);
+    let second = dem::sweep::run(&sweep, &sharded, Some((2, 2)), &stop).unwrap();
+    assert_eq!(second.ran.len(), 2);
+    let fits_sharded = second.fits.expect("the last shard fits");
+    assert_eq!(fits_whole, fits_sharded);
+    for name in ["p50-mu0", "p100-mu05"] {
+        let a = std::fs::read_to_string(whole.join(name).join("series.csv")).unwrap();
+        let b = std::fs::read_to_string(sharded.join(name).join("series.csv")).unwrap();
+        assert!(a == b, "run {name} differs between whole and sharded sweep");
+    }
+    // The fit groups: μ = 0 and μ = 0.5, each over two pressures.
+    assert_eq!(fits_whole.groups.len(), 2);
+    assert!(fits_whole.groups.iter().all(|g| g.fit.circles.len() == 2));
+    for png in ["stress_strain.png", "volume_strain.png", "mohr.png"] {
+        let bytes = std::fs::read(whole.join(png)).unwrap();
+        assert!(
+            bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"),
+            "{png} is a real image"
+        );
+    }
+}
