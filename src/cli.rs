@@ -76,6 +76,19 @@ pub enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Run the sweeps behind the paper's figures (scenarios/paper/) and write the table of
+    /// agreement with the paper (OUT/agreement.md).
+    Paper {
+        /// Folder of the figure sweeps.
+        #[arg(long, default_value = "scenarios/paper")]
+        scenarios: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out/paper")]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Time the step on a jammed packing; prints ns per particle-step.
     Bench {
         /// Particle counts (comma separated).
@@ -112,6 +125,25 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run { scenario: DEFAULT_SCENARIO.into(), out: "out/compression".into(), threads: None, resume: None, prep_cache: None }
     });
     match command {
+        Command::Check { scenario } if is_sweep(&scenario) => {
+            let sweep = crate::sweep::load(&scenario)?;
+            println!(
+                "sweep         {} — {} runs of {}",
+                scenario.display(),
+                sweep.scenarios.len(),
+                sweep.spec.base.display()
+            );
+            for (r, s) in sweep.spec.runs.iter().zip(&sweep.scenarios) {
+                let b = s.spec.biaxial.as_ref().expect("sweeps vary biaxial tests");
+                println!(
+                    "  {:<16} p = {:>6} N/m  μ = {:<4} kc = {:<8e} T = {:.3} s  I = {:.1e}  {} steps  preparation {}",
+                    r.name, b.pressure, s.law.friction.map_or(0.0, |f| f.mu_s),
+                    match s.law.normal { NormalModel::Luding(l) => l.kc, NormalModel::Linear(_) => 0.0 },
+                    b.period, biaxial::inertial_number(s), s.steps, biaxial::preparation_key(s)
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Check { scenario } => match Scenario::load(&scenario) {
             Ok(s) => {
                 print!("{}", check_report(&s));
@@ -151,7 +183,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             let sweep = crate::sweep::load(&sweep)?;
             let stop = install_ctrlc();
             let pool = thread_pool(threads)?;
-            let report = pool.install(|| crate::sweep::run(&sweep, &out, shard, &stop))?;
+            let report = pool.install(|| crate::sweep::run(&sweep, &out, None, shard, &stop))?;
             eprintln!("ran {:?}; already done {:?}", report.ran, report.skipped);
             match report.fits {
                 Some(f) => {
@@ -170,6 +202,22 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Paper {
+            scenarios,
+            out,
+            threads,
+        } => {
+            let stop = install_ctrlc();
+            let pool = thread_pool(threads)?;
+            let table = pool.install(|| crate::paper::run(&scenarios, &out, &stop))?;
+            print!("{table}");
+            eprintln!(
+                "wrote {}/agreement.md; figures in {}/<sweep>/*.png",
+                out.display(),
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Bench {
             n,
             threads,
@@ -180,6 +228,14 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// A sweep file has a top-level `base` key.
+fn is_sweep(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("base"))
 }
 
 fn bad_input(e: &ScenarioError) -> ExitCode {

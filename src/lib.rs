@@ -33,6 +33,7 @@ pub mod integrate;
 pub mod measure;
 pub mod neighbours;
 pub mod output;
+pub mod paper;
 pub mod particles;
 pub mod plots;
 pub mod prepare;

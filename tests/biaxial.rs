@@ -179,12 +179,12 @@ fn two_shards_merged_equal_the_whole_sweep() {
     let sweep = dem::sweep::load(&data("small-sweep.toml")).unwrap();
     let stop = AtomicBool::new(false);
     let whole = scratch("sweep-whole");
-    let report = dem::sweep::run(&sweep, &whole, None, &stop).unwrap();
+    let report = dem::sweep::run(&sweep, &whole, None, None, &stop).unwrap();
     let fits_whole = report.fits.expect("fits after the whole sweep");
     let sharded = scratch("sweep-shards");
-    let first = dem::sweep::run(&sweep, &sharded, Some((1, 2)), &stop).unwrap();
+    let first = dem::sweep::run(&sweep, &sharded, None, Some((1, 2)), &stop).unwrap();
     assert!(first.fits.is_none() && first.ran.len() == 2 && first.missing.len() == 2);
-    let second = dem::sweep::run(&sweep, &sharded, Some((2, 2)), &stop).unwrap();
+    let second = dem::sweep::run(&sweep, &sharded, None, Some((2, 2)), &stop).unwrap();
     assert_eq!(second.ran.len(), 2);
     let fits_sharded = second.fits.expect("the last shard fits");
     assert_eq!(fits_whole, fits_sharded);
