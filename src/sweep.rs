@@ -190,13 +190,17 @@ pub struct Report {
 }
 
 /// Runs the pending runs of the shard into `out/<name>/`, then fits when all runs are done.
+/// Preparations are cached in `cache` (default `out/preparations`).
 pub fn run(
     sweep: &Sweep,
     out: &Path,
+    cache: Option<&Path>,
     shard: Option<(usize, usize)>,
     stop: &AtomicBool,
 ) -> anyhow::Result<Report> {
-    let cache = out.join("preparations");
+    let cache = cache
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| out.join("preparations"));
     let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
     let done = |k: usize| out.join(names[k]).join("summary.json").exists();
     let members = shard_members(names.len(), shard);
