@@ -78,22 +78,7 @@ fn one_and_two_threads_give_bit_identical_results() {
         a.contact_count()
     );
     assert!(a.neighbour_builds > 1, "the neighbour list was rebuilt");
-    let bits = |w: &World| -> Vec<u64> {
-        let p = &w.particles;
-        (0..p.len())
-            .flat_map(|i| {
-                [
-                    p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i],
-                ]
-            })
-            .chain(
-                w.walls
-                    .iter()
-                    .flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]),
-            )
-            .map(f64::to_bits)
-            .collect()
-    };
+    let bits = crate::support::state_bits;
     assert!(bits(&a) == bits(&b), "1 and 2 threads differ");
     assert_eq!(a.pairs.history, b.pairs.history);
 }

@@ -46,23 +46,7 @@ fn a_run_resumed_from_a_restart_file_continues_bit_identically() {
     let mut resumed = dem::restart::load(&path).unwrap();
     resumed.run(1500).unwrap();
     assert!(whole.contact_count() > 100 && whole.neighbour_builds > 1);
-    let bits = |w: &World| -> Vec<u64> {
-        let p = &w.particles;
-        (0..p.len())
-            .flat_map(|i| {
-                [
-                    p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i],
-                ]
-            })
-            .chain(
-                w.walls
-                    .iter()
-                    .flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]),
-            )
-            .chain([w.time, w.work_in])
-            .map(f64::to_bits)
-            .collect()
-    };
+    let bits = crate::support::state_bits;
     assert!(bits(&whole) == bits(&resumed), "the resumed run differs");
     assert_eq!(whole.pairs, resumed.pairs);
     let _ = std::fs::remove_file(path);

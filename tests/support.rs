@@ -101,3 +101,22 @@ pub fn floor(law: ContactLaw) -> Wall {
 pub fn rel_err(a: f64, b: f64) -> f64 {
     ((a - b) / b).abs()
 }
+
+/// Every number of the dynamic state as bits: positions, velocities, angles, walls, clock.
+pub fn state_bits(w: &World) -> Vec<u64> {
+    let p = &w.particles;
+    (0..p.len())
+        .flat_map(|i| {
+            [
+                p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.angle[i],
+            ]
+        })
+        .chain(
+            w.walls
+                .iter()
+                .flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]),
+        )
+        .chain([w.time, w.work_in])
+        .map(f64::to_bits)
+        .collect()
+}

@@ -43,16 +43,8 @@ pub fn line_of(text: &str, path: &str) -> Option<usize> {
     let mut best: Option<(usize, usize)> = None; // (matched length, line)
     for (n, raw) in text.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
-        if let Some(name) = line.strip_prefix("[[").and_then(|l| l.strip_suffix("]]")) {
-            let name = name.trim().to_string();
-            let k = counts.entry(name.clone()).or_insert(0);
-            table = format!("{name}[{k}]");
-            *k += 1;
-            consider(&mut best, path, &table, n + 1);
-            continue;
-        }
-        if let Some(name) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
-            table = name.trim().to_string();
+        if let Some(name) = table_header(line, &mut counts) {
+            table = name;
             consider(&mut best, path, &table, n + 1);
             continue;
         }
@@ -75,6 +67,23 @@ pub fn line_of(text: &str, path: &str) -> Option<usize> {
         }
     }
     best.map(|(_, l)| l)
+}
+
+/// The dotted name of a table header line (`[a.b]` → `a.b`, the k-th `[[x]]` → `x[k]`).
+pub fn table_header(
+    line: &str,
+    counts: &mut std::collections::HashMap<String, usize>,
+) -> Option<String> {
+    if let Some(name) = line.strip_prefix("[[").and_then(|l| l.strip_suffix("]]")) {
+        let name = name.trim().to_string();
+        let k = counts.entry(name.clone()).or_insert(0);
+        let table = format!("{name}[{k}]");
+        *k += 1;
+        return Some(table);
+    }
+    line.strip_prefix('[')
+        .and_then(|l| l.strip_suffix(']'))
+        .map(|n| n.trim().to_string())
 }
 
 fn consider(best: &mut Option<(usize, usize)>, path: &str, candidate: &str, line: usize) {

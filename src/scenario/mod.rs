@@ -175,15 +175,11 @@ impl Ctx {
     /// The dotted table name in force at 1-based `line`.
     fn table_at(&self, line: usize) -> String {
         let mut table = String::new();
-        let mut counts: std::collections::HashMap<String, usize> = Default::default();
+        let mut counts = Default::default();
         for raw in self.text.lines().take(line) {
             let l = raw.split('#').next().unwrap_or("").trim();
-            if let Some(name) = l.strip_prefix("[[").and_then(|l| l.strip_suffix("]]")) {
-                let k = counts.entry(name.trim().to_string()).or_insert(0);
-                table = format!("{}[{k}]", name.trim());
-                *k += 1;
-            } else if let Some(name) = l.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
-                table = name.trim().to_string();
+            if let Some(name) = error::table_header(l, &mut counts) {
+                table = name;
             }
         }
         table
