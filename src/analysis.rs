@@ -92,10 +92,14 @@ pub struct Summary {
     pub dilatancy_window: f64,
     /// Peak inertial number of the loading, I = ε̇_max d √(ρ/p).
     pub inertial_number: f64,
+    /// Largest γ_w ẋ/(p z) during loading: the share of σxx that is the right wall's damping
+    /// force rather than the packing's response to p.
+    pub side_wall_damping_bias: f64,
 }
 
-/// Window of the initial slopes (0.5 % compression).
-pub const INITIAL_WINDOW: f64 = 0.005;
+/// Window of the initial slopes (0.15 % compression): the tangent at the origin. The minimum
+/// of ε_v comes at ≈ 0.5 % with friction, so a wider window would mix in the turn to dilatancy.
+pub const INITIAL_WINDOW: f64 = 0.0015;
 /// Window of the dilatancy fit (4 % compression after the minimum of ε_v).
 pub const DILATANCY_WINDOW: f64 = 0.04;
 

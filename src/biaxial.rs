@@ -59,7 +59,7 @@ pub fn preparation_key(s: &Scenario) -> String {
         "particles": serde_json::to_value(&s.spec.particles.generate).unwrap_or_default(),
         "density": s.spec.particles.density,
         "normal": serde_json::to_value(normal).unwrap_or_default(),
-        "pressure": b.pressure, "wall_mass": b.wall_mass, "wall_damping": b.wall_damping,
+        "pressure": b.pressure, "wall_mass": b.wall_mass, "wall_damping": b.preparation_wall_damping,
         "ratio": b.relaxed_kinetic_ratio, "max_time": b.preparation_max_time,
         "dt": s.dt, "skin": s.settings.skin, "max_overlap": s.settings.max_overlap,
         "version": 2,
@@ -94,7 +94,7 @@ pub fn prepared(s: &Scenario, cache: &Path) -> anyhow::Result<World> {
     let c = Compression {
         pressure: b.pressure,
         wall_mass: b.wall_mass,
-        wall_damping: b.wall_damping,
+        wall_damping: b.preparation_wall_damping,
         kinetic_ratio: b.relaxed_kinetic_ratio,
         stress_tolerance: 0.01,
         check_every: ((1e-3 / s.dt).round() as u64).max(1),
@@ -285,6 +285,16 @@ pub fn summary(s: &Scenario, l: &Loading) -> Summary {
     }
     sum.area_fraction_prepared = l.area_fraction_prepared;
     sum.inertial_number = inertial_number(s);
+    // γ_w ẋ / (p z): how much the right wall's damping adds to σxx, at its worst.
+    sum.side_wall_damping_bias = l
+        .rows
+        .windows(2)
+        .map(|w| {
+            let (x0, x1) = (l.x0 * (1.0 + w[0].strain_xx), l.x0 * (1.0 + w[1].strain_xx));
+            let z = l.z0 * (1.0 + w[1].strain_zz);
+            b.wall_damping * ((x1 - x0) / (w[1].time - w[0].time)).abs() / (b.pressure * z)
+        })
+        .fold(0.0, f64::max);
     sum
 }
 

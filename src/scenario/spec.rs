@@ -43,13 +43,22 @@ pub struct BiaxialSpec {
     /// final_strain·π/T; choose T so the inertial number I = ε̇ d √(ρ/p) stays ≲ 1e-3
     /// (`dem check` prints it).
     pub period: f64,
-    /// Mass of each moving wall, kg. Default 1e-3.
+    /// Mass of each moving wall, kg. Default 2e-5 (about two large disks): light enough that
+    /// the wall follows the packing (relaxation time √(m_w/K_w) ≈ 60 µs ≪ T for a packing
+    /// stiffness K_w ≈ 5000 N/m), heavy enough not to limit the time step.
     #[serde(default = "default_wall_mass")]
     pub wall_mass: f64,
-    /// Damping of each moving wall, kg/s. Default 5 (near-critical for 1e-3 kg on a packing
-    /// of k2 = 1e5 N/m: 2√(m_w k2) ≈ 20; 5 leaves the wall slightly underdamped but fast).
+    /// Damping of the right wall during loading, kg/s. Default 0.5: near-critical,
+    /// 2√(m_w K_w) ≈ 0.6, so the wall follows without ringing. The damping force γ_w ẋ adds to
+    /// the measured σxx = F/z by γ_w ẋ/z: about 1 % of p = 100 N/m at the default rates
+    /// (reported as `side_wall_damping_bias` in summary.json). A heavier wall needs more damping
+    /// and pays a larger bias.
     #[serde(default = "default_wall_damping")]
     pub wall_damping: f64,
+    /// Damping of the moving walls during the preparation, kg/s. Default 5: in the dilute gas
+    /// the walls then close in at pL/γ ≈ 2–3 m/s, fast but without violent impacts.
+    #[serde(default = "default_prep_damping")]
+    pub preparation_wall_damping: f64,
     /// The preparation is relaxed when kinetic energy < this × elastic energy and both the wall
     /// stresses and the contact-averaged stresses σxx, σzz are within 1 % of p (static
     /// equilibrium). Default 1e-2.
@@ -64,9 +73,12 @@ fn default_final_strain() -> f64 {
     0.15
 }
 fn default_wall_mass() -> f64 {
-    1e-3
+    2e-5
 }
 fn default_wall_damping() -> f64 {
+    0.5
+}
+fn default_prep_damping() -> f64 {
     5.0
 }
 fn default_kinetic_ratio() -> f64 {
