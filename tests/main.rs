@@ -3,6 +3,7 @@
 
 mod support;
 
+mod analysis;
 mod biaxial;
 mod cli;
 mod collisions;

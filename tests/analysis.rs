@@ -1,0 +1,73 @@
+//! The analysis of biaxial runs on constructed data with known answers.
+
+use dem::analysis::{mohr_coulomb, summarize, Row};
+
+#[test]
+fn the_mohr_coulomb_fit_recovers_the_tangent_of_circles_built_on_it() {
+    // Circles tangent to τ = c + σ tan φ: for confining σ3 the peak σ1 satisfies
+    // (σ1 − σ3)/2 = ((σ1 + σ3)/2) sin φ + c cos φ.
+    let (phi, c) = (30.5f64.to_radians(), 12.0);
+    let circles: Vec<(f64, f64)> = [20.0, 50.0, 100.0, 200.0, 500.0]
+        .iter()
+        .map(|&s3| {
+            let s1 = (s3 * (1.0 + phi.sin()) + 2.0 * c * phi.cos()) / (1.0 - phi.sin());
+            (s3, s1)
+        })
+        .collect();
+    let fit = mohr_coulomb(&circles).unwrap();
+    assert!(
+        (fit.friction_angle_deg - 30.5).abs() < 1e-9,
+        "φ = {}",
+        fit.friction_angle_deg
+    );
+    assert!(
+        (fit.slope_tan_phi - 0.589045).abs() < 1e-6,
+        "tan 30.5° = 0.589 (the paper's 0.588)"
+    );
+    assert!((fit.cohesion - c).abs() < 1e-9, "c = {}", fit.cohesion);
+}
+
+#[test]
+fn the_summary_reads_peak_slopes_and_plateau_off_the_curves() {
+    // ε_v = −0.59 e up to e = 0.01, then +0.4 per unit strain; deviator peaks at e = 0.03.
+    let rows: Vec<Row> = (0..=1500)
+        .map(|k| {
+            let e = k as f64 * 1e-4;
+            let ev = if e < 0.01 {
+                -0.59 * e
+            } else {
+                -0.0059 + 0.4 * (e - 0.01)
+            };
+            let dev = if e < 0.03 {
+                100.0 * e / 0.03
+            } else {
+                (100.0 - 1000.0 * (e - 0.03)).max(60.0)
+            };
+            Row {
+                time: e,
+                strain_zz: -e,
+                strain_xx: 0.0,
+                strain_v: ev,
+                sigma_xx_wall: 100.0,
+                sigma_zz_wall: 100.0 + dev,
+                ..Default::default()
+            }
+        })
+        .collect();
+    let s = summarize(&rows);
+    assert!((s.peak_deviator - 100.0).abs() < 1e-9 && (s.peak_strain - 0.03).abs() < 1e-9);
+    assert!(
+        (s.initial_volumetric_slope + 0.59).abs() < 1e-9,
+        "{}",
+        s.initial_volumetric_slope
+    );
+    assert!((s.poisson_ratio - 0.41).abs() < 1e-9);
+    assert!((s.strain_at_min_volume - 0.01).abs() < 1e-9);
+    assert!(
+        (s.dilatancy_slope - 0.4).abs() < 1e-9,
+        "{}",
+        s.dilatancy_slope
+    );
+    assert!((s.critical_deviator - 60.0).abs() < 1e-9 && s.critical_deviator_std < 1e-9);
+    assert!((s.initial_modulus - 100.0 / 0.03).abs() < 1e-6);
+}
