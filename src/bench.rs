@@ -152,6 +152,8 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         pressure: 100.0,
         wall_mass: 1e-3,
         wall_damping: 5.0,
+        fast_speed: 0.0,
+        switch_fraction: 0.0,
         kinetic_ratio: 1e-2,
         stress_tolerance: 0.02,
         check_every: 2_000,

@@ -59,7 +59,7 @@ pub fn preparation_key(s: &Scenario) -> String {
         "particles": serde_json::to_value(&s.spec.particles.generate).unwrap_or_default(),
         "density": s.spec.particles.density,
         "normal": serde_json::to_value(normal).unwrap_or_default(),
-        "pressure": b.pressure, "wall_mass": b.wall_mass, "wall_damping": b.preparation_wall_damping,
+        "pressure": b.pressure, "wall_mass": b.wall_mass, "speed": preparation_speed(s),
         "ratio": b.relaxed_kinetic_ratio, "max_time": b.preparation_max_time,
         "dt": s.dt, "skin": s.settings.skin, "max_overlap": s.settings.max_overlap,
         "version": 2,
@@ -94,7 +94,9 @@ pub fn prepared(s: &Scenario, cache: &Path) -> anyhow::Result<World> {
     let c = Compression {
         pressure: b.pressure,
         wall_mass: b.wall_mass,
-        wall_damping: b.preparation_wall_damping,
+        wall_damping: preparation_damping(s),
+        fast_speed: 2.0,
+        switch_fraction: 0.75,
         kinetic_ratio: b.relaxed_kinetic_ratio,
         stress_tolerance: 0.01,
         check_every: ((1e-3 / s.dt).round() as u64).max(1),
@@ -113,6 +115,19 @@ pub fn prepared(s: &Scenario, cache: &Path) -> anyhow::Result<World> {
     std::fs::create_dir_all(cache)?;
     restart::save(&w, &path)?;
     Ok(w)
+}
+
+/// The closing speed of the preparation's last stage, m/s (see `BiaxialSpec::preparation_speed`).
+pub fn preparation_speed(s: &Scenario) -> f64 {
+    let b = spec(s);
+    b.preparation_speed
+        .unwrap_or((0.1 * b.pressure / 100.0).clamp(0.02, 0.5))
+}
+
+/// The preparation's wall damping γ = p·L/speed with L the box side at area fraction 0.75, kg/s.
+pub fn preparation_damping(s: &Scenario) -> f64 {
+    let side = (s.particles.total_area() / 0.75).sqrt();
+    spec(s).pressure * side / preparation_speed(s)
 }
 
 /// Turns a prepared world into the start of loading: the scenario's law (friction, cohesion),

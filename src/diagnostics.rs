@@ -34,6 +34,10 @@ pub enum Failure {
         overlap: f64,
         /// δ / a.
         ratio: f64,
+        /// Approach speed of particle and wall, m/s.
+        approach_speed: f64,
+        /// Overlap a collision at that speed reaches by itself, v·√(m/k_load), m.
+        impact_overlap: f64,
     },
     /// A position or velocity became NaN or infinite.
     NotFinite {
@@ -64,6 +68,9 @@ pub struct Diagnosis {
     pub dt: f64,
     /// A time step that should be stable, s.
     pub suggested_dt: f64,
+    /// The collision time of the stiffest contact / 50, s: a time step at or below it is not
+    /// the cause of a blow-up.
+    pub recommended_dt: f64,
 }
 
 impl fmt::Display for Diagnosis {
@@ -91,11 +98,23 @@ impl fmt::Display for Diagnosis {
                     );
                 }
             }
-            Failure::WallOverlap { particle, wall, overlap, ratio } => write!(
-                f,
-                "particle {particle} overlaps wall '{wall}' by {overlap:.3e} m = {ratio:.3} of its radius (limit {})",
-                self.overlap_limit
-            )?,
+            Failure::WallOverlap { particle, wall, overlap, ratio, approach_speed, impact_overlap } => {
+                write!(
+                    f,
+                    "particle {particle} overlaps wall '{wall}' by {overlap:.3e} m = {ratio:.3} of its radius (limit {}); \
+                     they approach at {approach_speed:.3e} m/s, and a collision at that speed alone overlaps by about {impact_overlap:.3e} m",
+                    self.overlap_limit
+                )?;
+                if *impact_overlap > 0.5 * overlap {
+                    return write!(
+                        f,
+                        ".\n  fix: the impact is too fast for this stiffness (the time step {:.3e} s is not the cause): \
+                         slow the wall (less pressure, more damping, for a biaxial preparation a lower preparation_speed), \
+                         or use stiffer contacts; the limit is simulation.max_overlap",
+                        self.dt
+                    );
+                }
+            }
             Failure::NotFinite { particle } => {
                 write!(f, "particle {particle} has a non-finite position or velocity (NaN/inf)")?
             }
@@ -103,6 +122,20 @@ impl fmt::Display for Diagnosis {
                 f,
                 "the mechanical energy grew by {excess:.3e} J more than the walls and loads put in (energy scale {scale:.3e} J)"
             )?,
+        }
+        if self.dt <= 1.01 * self.recommended_dt
+            && !matches!(
+                self.failure,
+                Failure::NotFinite { .. } | Failure::EnergyGrowth { .. }
+            )
+        {
+            return write!(
+                f,
+                ".\n  fix: the time step {:.3e} s is within t_c/50 and the approach is slow: the contact is overloaded, \
+                 the load (pressure, gravity, cohesion) needs this overlap at this stiffness. Lower the load, stiffen the \
+                 contacts (k1, k2), or raise simulation.max_overlap if overlaps of this size are acceptable",
+                self.dt
+            );
         }
         write!(
             f,

@@ -105,6 +105,11 @@ pub fn measure_box(w: &World) -> BoxState {
     }
 }
 
+/// Area of the box of walls `left, right, bottom, top`, m².
+pub fn box_area(w: &World) -> f64 {
+    (w.walls[1].point().x - w.walls[0].point().x) * (w.walls[3].point().y - w.walls[2].point().y)
+}
+
 fn add(t: &mut Tensor2, l: DVec2, f: DVec2) {
     t.xx += l.x * f.x;
     t.zz += l.y * f.y;

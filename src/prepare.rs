@@ -12,8 +12,13 @@ pub struct Compression {
     pub pressure: f64,
     /// Mass of each moving wall, kg.
     pub wall_mass: f64,
-    /// Damping of each moving wall, kg/s.
+    /// Damping of each moving wall once the pressure takes over, kg/s.
     pub wall_damping: f64,
+    /// Stage 1: the right and top walls move in at this speed (m/s) until the area fraction
+    /// reaches `switch_fraction`; then stage 2 holds them at the pressure. 0 = no stage 1.
+    pub fast_speed: f64,
+    /// Area fraction at which stage 1 ends (well below jamming, ≈ 0.84 for these disks).
+    pub switch_fraction: f64,
     /// Relaxed when (kinetic + rotational energy) < this × elastic energy. Default 1e-4.
     pub kinetic_ratio: f64,
     /// ... and both wall stresses and both normal components of the contact-averaged stress are
@@ -41,6 +46,24 @@ pub struct Relaxed {
 /// fixed where they are. The contact law of `world` is used as it is: pass a frictionless,
 /// cohesionless law for the paper's preparation.
 pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagnosis> {
+    // Stage 1: close in fast through the dilute gas, where nothing resists.
+    let mut steps = 0;
+    if c.fast_speed > 0.0 {
+        let area = world.particles.total_area();
+        let fast = WallControl::Velocity {
+            velocity: c.fast_speed,
+        };
+        world.set_wall_control(1, fast.clone());
+        world.set_wall_control(3, fast);
+        let check = (c.check_every / 10).max(1);
+        while area / crate::measure::box_area(world) < c.switch_fraction && steps < c.max_steps {
+            world.run(check)?;
+            steps += check;
+        }
+        world.walls[1].velocity = 0.0;
+        world.walls[3].velocity = 0.0;
+    }
+    // Stage 2: the pressure takes over, the damping sets a gentle closing speed.
     let stress = |length| WallControl::Stress {
         pressure: c.pressure,
         mass: c.wall_mass,
@@ -49,7 +72,6 @@ pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagn
     };
     world.set_wall_control(1, stress(WallLength::Between(2, 3)));
     world.set_wall_control(3, stress(WallLength::Between(0, 1)));
-    let mut steps = 0;
     let mut ratio;
     let converged = loop {
         world.run(c.check_every)?;

@@ -365,11 +365,18 @@ impl World {
                 let a = p.radius[c as usize];
                 let overlap = a - w.distance(p.pos[c as usize]);
                 if overlap > limit * a || overlap.is_nan() {
+                    let approach_speed = w.velocity - p.vel[c as usize].dot(w.normal);
+                    let k_load = match w.law.normal {
+                        contact::NormalModel::Linear(l) => l.k,
+                        contact::NormalModel::Luding(l) => l.k1,
+                    };
                     return Err(self.diagnosis(Failure::WallOverlap {
                         particle: c,
                         wall: w.name.clone(),
                         overlap,
                         ratio: overlap / a,
+                        approach_speed,
+                        impact_overlap: approach_speed.abs() * (p.mass[c as usize] / k_load).sqrt(),
                     }));
                 }
             }
@@ -385,6 +392,7 @@ impl World {
             overlap_limit: self.settings.max_overlap,
             dt: self.settings.dt,
             suggested_dt: self.settings.suggested_dt.min(0.5 * self.settings.dt),
+            recommended_dt: self.settings.suggested_dt,
         }
     }
 

@@ -55,10 +55,12 @@ pub struct BiaxialSpec {
     /// and pays a larger bias.
     #[serde(default = "default_wall_damping")]
     pub wall_damping: f64,
-    /// Damping of the moving walls during the preparation, kg/s. Default 5: in the dilute gas
-    /// the walls then close in at pL/γ ≈ 2–3 m/s, fast but without violent impacts.
-    #[serde(default = "default_prep_damping")]
-    pub preparation_wall_damping: f64,
+    /// Closing speed of the walls in the last stage of the preparation, m/s (the walls first
+    /// cross the dilute gas at 2 m/s up to an area fraction of 0.75, then the pressure takes
+    /// over with a damping γ = p·L/speed). Default 0.1 m/s × p/(100 N/m), within [0.02, 0.5]:
+    /// the stress wave of a front arriving at speed v, ρ c v (c ≈ 140 m/s), stays a fraction of p,
+    /// so the packing is not over-compacted (Luding's law keeps plastic overlaps for good).
+    pub preparation_speed: Option<f64>,
     /// The preparation is relaxed when kinetic energy < this × elastic energy and both the wall
     /// stresses and the contact-averaged stresses σxx, σzz are within 1 % of p (static
     /// equilibrium). Default 1e-2.
@@ -78,9 +80,7 @@ fn default_wall_mass() -> f64 {
 fn default_wall_damping() -> f64 {
     0.5
 }
-fn default_prep_damping() -> f64 {
-    5.0
-}
+
 fn default_kinetic_ratio() -> f64 {
     1e-2
 }
