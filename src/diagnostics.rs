@@ -89,13 +89,7 @@ impl fmt::Display for Diagnosis {
                     self.overlap_limit
                 )?;
                 if *impact_overlap > 0.5 * overlap {
-                    return write!(
-                        f,
-                        ".\n  fix: the impact is too fast for this stiffness (the time step {:.3e} s is not the cause): \
-                         slow the loading (lower wall speed or pressure, more wall damping or mass), give particles lower speeds, \
-                         or use stiffer contacts; the limit is simulation.max_overlap",
-                        self.dt
-                    );
+                    return impact_fix(f, self.dt);
                 }
             }
             Failure::WallOverlap { particle, wall, overlap, ratio, approach_speed, impact_overlap } => {
@@ -106,13 +100,7 @@ impl fmt::Display for Diagnosis {
                     self.overlap_limit
                 )?;
                 if *impact_overlap > 0.5 * overlap {
-                    return write!(
-                        f,
-                        ".\n  fix: the impact is too fast for this stiffness (the time step {:.3e} s is not the cause): \
-                         slow the wall (less pressure, more damping, for a biaxial preparation a lower preparation_speed), \
-                         or use stiffer contacts; the limit is simulation.max_overlap",
-                        self.dt
-                    );
+                    return impact_fix(f, self.dt);
                 }
             }
             Failure::NotFinite { particle } => {
@@ -148,3 +136,12 @@ impl fmt::Display for Diagnosis {
 }
 
 impl std::error::Error for Diagnosis {}
+
+fn impact_fix(f: &mut fmt::Formatter<'_>, dt: f64) -> fmt::Result {
+    write!(
+        f,
+        ".\n  fix: the impact is too fast for this stiffness (the time step {dt:.3e} s is not the cause): \
+         slow the loading (lower wall speed or pressure, more wall damping, for a biaxial preparation a lower \
+         preparation_speed), give particles lower speeds, or use stiffer contacts; the limit is simulation.max_overlap"
+    )
+}

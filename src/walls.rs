@@ -74,6 +74,9 @@ pub struct Wall {
     /// Σ over this wall's contacts of (r_p − c) ⊗ f_p (xx, zz, xz), N m: the wall contacts'
     /// part of the stress virial, c the contact point on the wall, f_p the force on the particle.
     pub virial: [f64; 3],
+    /// The deepest contact of the last step: (δ/a, particle); NaN when a state was not finite.
+    #[serde(default)]
+    pub worst_overlap: (f64, u32),
     /// Candidate particles (sorted) and their contact history with this wall.
     pub candidates: Vec<u32>,
     /// History per candidate.
@@ -94,6 +97,7 @@ impl Wall {
             law,
             force: DVec2::ZERO,
             virial: [0.0; 3],
+            worst_overlap: (0.0, 0),
             candidates: Vec::new(),
             history: Vec::new(),
         }

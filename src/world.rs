@@ -295,24 +295,21 @@ impl World {
                 .for_each(|(f, m)| *f += *m * g);
         }
         // 4e. Stress-controlled walls: m_w ü = p·L + F·n − γ_w u̇ (u̇ at the half step).
-        let accelerations: Vec<f64> = self
-            .walls
-            .iter()
-            .map(|w| match &w.control {
+        for k in 0..self.walls.len() {
+            let a = match &self.walls[k].control {
                 WallControl::Stress {
                     pressure,
                     mass,
                     damping,
                     length,
                 } => {
+                    let w = &self.walls[k];
                     let load = pressure * walls::wall_length(&self.walls, length);
                     (load + w.force.dot(w.normal) - damping * w.velocity) / mass
                 }
                 _ => 0.0,
-            })
-            .collect();
-        for (w, a) in self.walls.iter_mut().zip(accelerations) {
-            w.acceleration = a;
+            };
+            self.walls[k].acceleration = a;
         }
         worst
     }
@@ -341,10 +338,7 @@ impl World {
             let n = (p.pos[a] - p.pos[b]).normalize_or_zero();
             let approach_speed = -(p.vel[a] - p.vel[b]).dot(n);
             let m12 = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
-            let k_load = match self.law.normal {
-                contact::NormalModel::Linear(l) => l.k,
-                contact::NormalModel::Luding(l) => l.k1,
-            };
+            let k_load = self.law.normal.loading_stiffness();
             return Err(self.diagnosis(Failure::PairOverlap {
                 i,
                 j,
@@ -361,24 +355,19 @@ impl World {
         }
         let p = &self.particles;
         for w in &self.walls {
-            for &c in &w.candidates {
+            let (ratio, c) = w.worst_overlap;
+            if ratio > limit || ratio.is_nan() {
                 let a = p.radius[c as usize];
-                let overlap = a - w.distance(p.pos[c as usize]);
-                if overlap > limit * a || overlap.is_nan() {
-                    let approach_speed = w.velocity - p.vel[c as usize].dot(w.normal);
-                    let k_load = match w.law.normal {
-                        contact::NormalModel::Linear(l) => l.k,
-                        contact::NormalModel::Luding(l) => l.k1,
-                    };
-                    return Err(self.diagnosis(Failure::WallOverlap {
-                        particle: c,
-                        wall: w.name.clone(),
-                        overlap,
-                        ratio: overlap / a,
-                        approach_speed,
-                        impact_overlap: approach_speed.abs() * (p.mass[c as usize] / k_load).sqrt(),
-                    }));
-                }
+                let approach_speed = w.velocity - p.vel[c as usize].dot(w.normal);
+                return Err(self.diagnosis(Failure::WallOverlap {
+                    particle: c,
+                    wall: w.name.clone(),
+                    overlap: ratio * a,
+                    ratio,
+                    approach_speed,
+                    impact_overlap: approach_speed.abs()
+                        * (p.mass[c as usize] / w.law.normal.loading_stiffness()).sqrt(),
+                }));
             }
         }
         Ok(())
@@ -615,14 +604,22 @@ fn wall_forces<N: NormalLaw, T: TangentialLaw>(
     let plane = w.origin.dot(n) + w.offset;
     let mut total = DVec2::ZERO;
     let mut virial = [0.0; 3];
+    let mut worst = (0.0, 0);
     for (&c, h) in w.candidates.iter().zip(w.history.iter_mut()) {
+        let ci = c;
         let c = c as usize;
         let a = p.radius[c];
         let dist = p.pos[c].dot(n) - plane;
         let delta = a - dist;
         if !(delta > 0.0) {
+            if delta.is_nan() {
+                worst = (f64::NAN, ci);
+            }
             *h = ContactHistory::default();
             continue;
+        }
+        if delta / a > worst.0 {
+            worst = (delta / a, ci);
         }
         // The wall as a body of infinite mass and radius: a12 = 2a, contact point on the wall.
         let out = contact::resolve(
@@ -649,4 +646,5 @@ fn wall_forces<N: NormalLaw, T: TangentialLaw>(
     }
     w.force = total;
     w.virial = virial;
+    w.worst_overlap = worst;
 }

@@ -32,6 +32,13 @@ impl NormalModel {
             NormalModel::Luding(l) => l.stiffest(),
         }
     }
+    /// The spring of first loading (k, or k1), N/m: it sets how deep an impact goes.
+    pub fn loading_stiffness(&self) -> f64 {
+        match self {
+            NormalModel::Linear(l) => l.k,
+            NormalModel::Luding(l) => l.k1,
+        }
+    }
     /// Normal dashpot, kg/s.
     pub fn damping(&self) -> f64 {
         match self {
