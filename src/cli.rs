@@ -33,7 +33,7 @@ pub struct Cli {
 }
 
 /// The scenario `dem` runs when given no command.
-pub const DEFAULT_SCENARIO: &str = "scenarios/compression.toml";
+pub const DEFAULT_SCENARIO: &str = "scenarios/biaxial.toml";
 
 /// Subcommands.
 #[derive(Debug, Subcommand)]
@@ -121,8 +121,8 @@ pub fn main() -> ExitCode {
 /// Runs a parsed command line: the table of contents of the program.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let command = cli.command.unwrap_or_else(|| {
-        eprintln!("no command given: running the default scenario, as `dem run {DEFAULT_SCENARIO} --out out/compression` (see `dem --help`)");
-        Command::Run { scenario: DEFAULT_SCENARIO.into(), out: "out/compression".into(), threads: None, resume: None, prep_cache: None }
+        eprintln!("no command given: running the default scenario, as `dem run {DEFAULT_SCENARIO} --out out/biaxial` (see `dem --help`)");
+        Command::Run { scenario: DEFAULT_SCENARIO.into(), out: "out/biaxial".into(), threads: None, resume: None, prep_cache: None }
     });
     match command {
         Command::Check { scenario } if is_sweep(&scenario) => {
