@@ -96,8 +96,9 @@ pub struct World {
     build_pos: Vec<DVec2>,
     /// Wall offsets at the last neighbour build.
     build_wall_offsets: Vec<f64>,
-    /// Mechanical energy at the start, for the energy-growth check.
-    initial_energy: Option<f64>,
+    /// Mechanical energy and work put in when the energy-growth check started (its first
+    /// call, e.g. the start of a loading after a preparation).
+    initial_energy: Option<(f64, f64)>,
     /// Largest energy scale seen, for the energy-growth check.
     energy_scale: f64,
 }
@@ -397,14 +398,15 @@ impl World {
         }
         let e = self.energies();
         let total = e.total();
-        let e0 = *self.initial_energy.get_or_insert(total);
+        let (e0, w0) = *self.initial_energy.get_or_insert((total, self.work_in));
+        let work = self.work_in - w0;
         let positive = e.kinetic + e.rotational + e.elastic + e.walls;
         self.energy_scale = self
             .energy_scale
             .max(positive)
-            .max(self.work_in.abs())
+            .max(work.abs())
             .max((e.gravitational).abs());
-        let excess = total - e0 - self.work_in;
+        let excess = total - e0 - work;
         if excess > tolerance * self.energy_scale && excess > 0.0 {
             return Err(self.diagnosis(Failure::EnergyGrowth {
                 excess,
