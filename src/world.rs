@@ -493,13 +493,8 @@ fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     dt: f64,
 ) -> (f64, usize) {
     let (pos, vel, omega, radius) = (&p.pos, &p.vel, &p.omega, &p.radius);
-    pairs
-        .par_iter()
-        .zip(history.par_iter_mut())
-        .zip(outcomes.par_iter_mut())
-        .enumerate()
-        .with_min_len(1024)
-        .map(|(k, ((&[i, j], h), o))| {
+    let contact =
+        |(k, ((&[i, j], h), o)): (usize, ((&[u32; 2], &mut ContactHistory), &mut PairOutcome))| {
             let (i, j) = (i as usize, j as usize);
             let d = pos[i] - pos[j];
             let (ai, aj) = (radius[i], radius[j]);
@@ -542,20 +537,39 @@ fn pair_forces<N: NormalLaw, T: TangentialLaw>(
                 sliding: c.sliding,
             };
             (delta / ai.min(aj), k)
-        })
-        .reduce(
-            || (0.0, 0),
-            |a, b| {
-                // NaN first, then the larger ratio, ties to the lower index: deterministic.
-                if a.0.is_nan() {
-                    a
-                } else if b.0.is_nan() || b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
-                    b
-                } else {
-                    a
-                }
-            },
-        )
+        };
+    // One thread: a plain loop (no scheduling cost); more: rayon. Each pair writes only its
+    // own slots and the reduction picks the same maximum either way, so results are identical.
+    if rayon::current_num_threads() == 1 {
+        pairs
+            .iter()
+            .zip(history.iter_mut())
+            .zip(outcomes.iter_mut())
+            .enumerate()
+            .map(contact)
+            .fold((0.0, 0), worst_of)
+    } else {
+        pairs
+            .par_iter()
+            .zip(history.par_iter_mut())
+            .zip(outcomes.par_iter_mut())
+            .enumerate()
+            .with_min_len(1024)
+            .map(contact)
+            .reduce(|| (0.0, 0), worst_of)
+    }
+}
+
+/// The worse of two (overlap ratio, pair) candidates: NaN first, then the larger ratio, ties
+/// to the lower index (deterministic whatever the order of reduction).
+fn worst_of(a: (f64, usize), b: (f64, usize)) -> (f64, usize) {
+    if a.0.is_nan() {
+        a
+    } else if b.0.is_nan() || b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+        b
+    } else {
+        a
+    }
 }
 
 fn gather(p: &mut Particles, pairs: &PairList, outcomes: &[PairOutcome], frictional: bool) {
