@@ -57,6 +57,62 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
     (lo - pad * span)..(hi + pad * span)
 }
 
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A white 1000 × 650 PNG canvas, fonts registered.
+fn canvas(path: &Path) -> anyhow::Result<Area<'_>> {
+    fonts();
+    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    root.fill(&WHITE)?;
+    Ok(root)
+}
+
+/// Axes with a title and axis labels.
+fn axes<'a, 'b>(
+    root: &'a Area<'b>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    x_desc: &str,
+    y_desc: &str,
+) -> anyhow::Result<Chart<'a, 'b>> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 26))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 16))
+        .draw()?;
+    Ok(chart)
+}
+
+/// Draws the legend at `position` and writes the file.
+fn finish<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    root: &Area<'b>,
+    position: SeriesLabelPosition,
+) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
 type Curves = Vec<(String, Vec<(f64, f64)>)>;
 
 fn line_chart(
@@ -66,23 +122,10 @@ fn line_chart(
     y_desc: &str,
     curves: &[(String, Vec<(f64, f64)>, bool)],
 ) -> anyhow::Result<()> {
-    fonts();
-    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
-    root.fill(&WHITE)?;
+    let root = canvas(path)?;
     let xr = range(curves.iter().flat_map(|c| c.1.iter().map(|p| p.0)), 0.02);
     let yr = range(curves.iter().flat_map(|c| c.1.iter().map(|p| p.1)), 0.05);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 26))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(75)
-        .build_cartesian_2d(xr, yr)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .label_style(("sans-serif", 16))
-        .draw()?;
+    let mut chart = axes(&root, title, xr, yr, x_desc, y_desc)?;
     for (i, (name, pts, dashed)) in curves.iter().enumerate() {
         let color = Palette99::pick(i / if curves.iter().any(|c| c.2) { 2 } else { 1 }).to_rgba();
         let style = if *dashed {
@@ -95,14 +138,7 @@ fn line_chart(
             .label(name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::MiddleRight)
 }
 
 /// Writes `stress_strain.png`, `volume_strain.png`, `mohr.png` and (with several kc)
@@ -165,9 +201,7 @@ pub fn sweep_plots(sweep: &Sweep, out: &Path, fits: &Fits) -> anyhow::Result<()>
 }
 
 fn mohr_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
-    fonts();
-    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
-    root.fill(&WHITE)?;
+    let root = canvas(path)?;
     let circles: Vec<(f64, f64)> = fits
         .runs
         .iter()
@@ -189,18 +223,14 @@ fn mohr_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
         .map(|g| (g.fit.cohesion / g.fit.slope_tan_phi.max(1e-3)).max(0.0))
         .fold(0.0, f64::max)
         .min(0.5 * smax);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("{title}: Mohr circles at peak"), ("sans-serif", 26))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(75)
-        .build_cartesian_2d(x_lo..smax, 0.0..0.6 * smax)?;
-    chart
-        .configure_mesh()
-        .x_desc("normal stress σ (N/m)")
-        .y_desc("shear stress τ (N/m)")
-        .label_style(("sans-serif", 16))
-        .draw()?;
+    let mut chart = axes(
+        &root,
+        &format!("{title}: Mohr circles at peak"),
+        x_lo..smax,
+        0.0..0.6 * smax,
+        "normal stress σ (N/m)",
+        "shear stress τ (N/m)",
+    )?;
     for (i, (name, s)) in fits.runs.iter().enumerate() {
         let (c, r) = (
             0.5 * (s.peak_sigma_xx + s.peak_sigma_zz),
@@ -232,22 +262,13 @@ fn mohr_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
             ))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
 
 /// Macroscopic cohesion against x = kc/k2, with the contact-level line A·x/(1 + x) (the
 /// maximum attraction at fixed pre-load for k1 = k2/2, contact-model.md §4.3), A fitted by
 /// least squares.
 fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Result<()> {
-    fonts();
     let shape = |x: f64| x / (1.0 + x);
     let a = points.iter().map(|p| p.1 * shape(p.0)).sum::<f64>()
         / points
@@ -255,25 +276,20 @@ fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Res
             .map(|p| shape(p.0).powi(2))
             .sum::<f64>()
             .max(1e-300);
-    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
-    root.fill(&WHITE)?;
+    let root = canvas(path)?;
     let xmax = points.iter().map(|p| p.0).fold(0.0, f64::max) * 1.1 + 1e-9;
     let yr = range(
         points.iter().map(|p| p.1).chain([0.0, a * shape(xmax)]),
         0.1,
     );
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("{title}: macroscopic cohesion"), ("sans-serif", 26))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(75)
-        .build_cartesian_2d(0.0..xmax, yr)?;
-    chart
-        .configure_mesh()
-        .x_desc("kc / k2")
-        .y_desc("cohesion c (N/m)")
-        .label_style(("sans-serif", 16))
-        .draw()?;
+    let mut chart = axes(
+        &root,
+        &format!("{title}: macroscopic cohesion"),
+        0.0..xmax,
+        yr,
+        "kc / k2",
+        "cohesion c (N/m)",
+    )?;
     chart
         .draw_series(points.iter().map(|&p| Circle::new(p, 6, BLUE.filled())))?
         .label("from the flow functions")
@@ -288,13 +304,5 @@ fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Res
         ))?
         .label(format!("contact level: {a:.3}·x/(1+x)"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
