@@ -38,21 +38,8 @@ impl PairList {
     /// Replaces the pair list by `new_pairs` (sorted), keeping the history of pairs present in
     /// both, and rebuilds the per-particle index for `n` particles.
     pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, n: usize) {
-        let mut history = vec![ContactHistory::default(); new_pairs.len()];
-        let (mut a, mut b) = (0, 0);
-        while a < self.pairs.len() && b < new_pairs.len() {
-            match self.pairs[a].cmp(&new_pairs[b]) {
-                std::cmp::Ordering::Less => a += 1,
-                std::cmp::Ordering::Greater => b += 1,
-                std::cmp::Ordering::Equal => {
-                    history[b] = self.history[a];
-                    a += 1;
-                    b += 1;
-                }
-            }
-        }
+        self.history = carry_history(&self.pairs, &self.history, &new_pairs);
         self.pairs = new_pairs;
-        self.history = history;
         self.build_index(n);
     }
 
@@ -78,6 +65,29 @@ impl PairList {
         self.offsets = counts;
         self.entries = entries;
     }
+}
+
+/// The history of each key of `new` (sorted) taken from `old` (sorted, with `old_history`)
+/// where the key was already there, zero where it is new: a merge of the two sorted lists.
+pub fn carry_history<K: Ord>(
+    old: &[K],
+    old_history: &[ContactHistory],
+    new: &[K],
+) -> Vec<ContactHistory> {
+    let mut history = vec![ContactHistory::default(); new.len()];
+    let (mut a, mut b) = (0, 0);
+    while a < old.len() && b < new.len() {
+        match old[a].cmp(&new[b]) {
+            std::cmp::Ordering::Less => a += 1,
+            std::cmp::Ordering::Greater => b += 1,
+            std::cmp::Ordering::Equal => {
+                history[b] = old_history[a];
+                a += 1;
+                b += 1;
+            }
+        }
+    }
+    history
 }
 
 /// A uniform grid of square cells over the particles' bounding box.

@@ -232,24 +232,8 @@ impl World {
             let candidates: Vec<u32> = (0..p.len() as u32)
                 .filter(|&i| w.distance(p.pos[i as usize]) < p.radius[i as usize] + skin)
                 .collect();
-            let mut history = vec![ContactHistory::default(); candidates.len()];
-            let mut old = w.candidates.iter().zip(&w.history).peekable();
-            for (k, &c) in candidates.iter().enumerate() {
-                while let Some((&o, _)) = old.peek() {
-                    if o < c {
-                        old.next();
-                    } else {
-                        break;
-                    }
-                }
-                if let Some((&o, h)) = old.peek() {
-                    if o == c {
-                        history[k] = **h;
-                    }
-                }
-            }
+            w.history = neighbours::carry_history(&w.candidates, &w.history, &candidates);
             w.candidates = candidates;
-            w.history = history;
         }
         self.build_pos = self.particles.pos.clone();
         self.build_wall_offsets = self.walls.iter().map(|w| w.offset).collect();

@@ -45,6 +45,13 @@ fn dem() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dem"))
 }
 
+/// `dem run SCENARIO --out OUT`.
+fn dem_run(scenario: &std::path::Path, out: &std::path::Path) -> Command {
+    let mut cmd = dem();
+    cmd.arg("run").arg(scenario).arg("--out").arg(out);
+    cmd
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("dem-cli-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -71,12 +78,11 @@ fn refused(name: &str, from: &str, to: &str, needles: &[&str]) {
     );
     let path = write(name, &GOOD.replacen(from, to, 1));
     for sub in ["check", "run"] {
-        let mut cmd = dem();
-        cmd.arg(sub).arg(&path);
-        if sub == "run" {
-            cmd.arg("--out").arg(path.with_extension("out"));
+        let out = match sub {
+            "run" => dem_run(&path, &path.with_extension("out")).output(),
+            _ => dem().arg("check").arg(&path).output(),
         }
-        let out = cmd.output().unwrap();
+        .unwrap();
         let err = stderr(&out);
         assert_eq!(
             out.status.code(),
@@ -124,11 +130,7 @@ fn check_prints_what_a_user_needs_before_a_long_run() {
 fn run_writes_the_series_and_final_csv() {
     let path = write("run", GOOD);
     let out_dir = path.with_extension("out");
-    let out = dem()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(&out_dir)
+    let out = dem_run(&path, &out_dir)
         .arg("--threads")
         .arg("1")
         .output()
@@ -288,13 +290,7 @@ fn a_run_that_blows_up_stops_with_a_diagnosis() {
         .replace("k2 = 1e5", "k2 = 1e4");
     let path = write("blowup", &text);
     let out_dir = path.with_extension("out");
-    let out = dem()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(&out_dir)
-        .output()
-        .unwrap();
+    let out = dem_run(&path, &out_dir).output().unwrap();
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(3), "{err}");
     for needle in [
@@ -344,11 +340,7 @@ fn ctrl_c_stops_a_run_with_complete_outputs() {
     let text = GOOD.replace("duration = 2e-3", "duration = 100.0");
     let path = write("ctrlc", &text);
     let out_dir = path.with_extension("out");
-    let child = dem()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(&out_dir)
+    let child = dem_run(&path, &out_dir)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
