@@ -160,7 +160,7 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         max_steps: 2_000_000,
     };
     let relaxed =
-        prepare::compress_box(&mut world, &compression).expect("the benchmark packing compresses");
+        prepare::compress_box(&mut world, &compression, &mut crate::monitor::Unwatched).expect("the benchmark packing compresses");
     assert!(
         relaxed.converged,
         "the benchmark packing relaxes: {relaxed:?}"

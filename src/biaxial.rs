@@ -5,13 +5,14 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::Context;
+use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::{self, Row, Summary};
 use crate::contact::{ContactLaw, NormalModel};
 use crate::diagnostics::Diagnosis;
 use crate::measure::{self, BoxState};
+use crate::monitor::{self, Context, Level, Monitor, Phase, Reference, Unwatched};
 use crate::prepare::{self, Compression};
 use crate::restart;
 use crate::scenario::{BiaxialSpec, Scenario};
@@ -84,9 +85,24 @@ fn preparation_law(law: &ContactLaw) -> ContactLaw {
 /// The prepared (relaxed) packing: from `cache/prep-<key>.json` when present, else made by
 /// frictionless, cohesionless isotropic compression at p and saved there.
 pub fn prepared(s: &Scenario, cache: &Path) -> anyhow::Result<World> {
+    prepared_watched(s, cache, &mut Unwatched)
+}
+
+/// [`prepared`], with a monitor that sees the preparation (when it is not cached).
+pub fn prepared_watched(
+    s: &Scenario,
+    cache: &Path,
+    watch: &mut dyn Monitor,
+) -> anyhow::Result<World> {
     let path = cache.join(format!("prep-{}.json", preparation_key(s)));
     if path.exists() {
-        return restart::load(&path);
+        let w = restart::load(&path)?;
+        watch.event(
+            &w,
+            Level::Info,
+            &format!("preparation: relaxed packing read from {}", path.display()),
+        );
+        return Ok(w);
     }
     let b = spec(s);
     let mut w = s.world();
@@ -102,8 +118,26 @@ pub fn prepared(s: &Scenario, cache: &Path) -> anyhow::Result<World> {
         check_every: ((1e-3 / s.dt).round() as u64).max(1),
         max_steps: (b.preparation_max_time / s.dt).round() as u64,
     };
-    let relaxed = prepare::compress_box(&mut w, &c)
-        .map_err(|d| anyhow::anyhow!("the preparation blew up: {d}"))?;
+    watch.event(
+        &w,
+        Level::Info,
+        &format!(
+            "preparation: frictionless, cohesionless isotropic compression to p = {} N/m",
+            b.pressure
+        ),
+    );
+    let relaxed = prepare::compress_box(&mut w, &c, watch).map_err(|d| {
+        watch.event(&w, Level::Error, &format!("the preparation blew up: {d}"));
+        anyhow::anyhow!("the preparation blew up: {d}")
+    })?;
+    watch.event(
+        &w,
+        Level::Info,
+        &format!(
+            "preparation: relaxed after {} steps (kinetic/elastic energy {:.1e})",
+            relaxed.steps, relaxed.kinetic_ratio
+        ),
+    );
     anyhow::ensure!(
         relaxed.converged,
         "{}: the preparation did not relax within biaxial.preparation_max_time = {} s (kinetic/elastic energy {:.2e}, wanted < {:.2e})\n  fix: raise preparation_max_time, or wall_damping for a calmer compression",
@@ -202,6 +236,19 @@ pub fn run(
     stop: &AtomicBool,
     progress: bool,
 ) -> anyhow::Result<End> {
+    run_watched(s, out, cache, resume, stop, progress, &mut Unwatched)
+}
+
+/// [`run`], with a monitor that sees the preparation and the loading.
+pub fn run_watched(
+    s: &Scenario,
+    out: &Path,
+    cache: &Path,
+    resume: Option<&Path>,
+    stop: &AtomicBool,
+    progress: bool,
+    watch: &mut dyn Monitor,
+) -> anyhow::Result<End> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let series_path = out.join("series.csv");
     let (mut w, mut loading, mut series) = match resume {
@@ -217,7 +264,7 @@ pub fn run(
             (w, loading, std::io::BufWriter::new(series))
         }
         None => {
-            let (w, loading) = start_loading(prepared(s, cache)?, s);
+            let (w, loading) = start_loading(prepared_watched(s, cache, watch)?, s);
             let mut series = std::io::BufWriter::new(std::fs::File::create(&series_path)?);
             writeln!(series, "{HEADER}")?;
             (w, loading, series)
@@ -232,6 +279,31 @@ pub fn run(
             indicatif::ProgressDrawTarget::hidden()
         },
     );
+    let context = Context {
+        phase: Phase::Loading,
+        reference: Some(Reference {
+            x0: loading.x0,
+            z0: loading.z0,
+            t0: loading.t0,
+        }),
+    };
+    let b = spec(s);
+    watch.event(
+        &w,
+        Level::Info,
+        &format!(
+            "loading: μ = {}, kc = {} N/m, side pressure {} N/m, top wall on a cosine of period {} s to ε_zz = −{}",
+            s.law.friction.map_or(0.0, |f| f.mu_s),
+            match s.law.normal {
+                NormalModel::Luding(n) => n.kc,
+                NormalModel::Linear(_) => 0.0,
+            },
+            b.pressure,
+            b.period,
+            b.final_strain
+        ),
+    );
+    watch.frame(&w, &context);
     let end = loop {
         let done = w.step - loading.step0;
         let due = loading.rows.is_empty() || done % s.output_every == 0 || done >= total;
@@ -263,11 +335,17 @@ pub fn run(
             break End::Interrupted;
         }
         let chunk = s.output_every - done % s.output_every;
-        if let Err(d) = w.run(chunk.min(total - done)) {
+        if let Err(d) = monitor::run(&mut w, chunk.min(total - done), watch, &context) {
             break End::BlewUp(d);
         }
         bar.set_position(w.step - loading.step0);
     };
+    watch.frame(&w, &context);
+    match &end {
+        End::Done(_) => watch.event(&w, Level::Info, "loading: done"),
+        End::Interrupted => watch.event(&w, Level::Warning, "interrupted (Ctrl-C): restart.json resumes the loading"),
+        End::BlewUp(d) => watch.event(&w, Level::Error, &format!("blew up: {d}")),
+    }
     bar.finish_and_clear();
     restart::save_with(
         &w,

@@ -2,6 +2,7 @@
 //! or cohesion, until it is relaxed (the paper's §2.3).
 
 use crate::diagnostics::Diagnosis;
+use crate::monitor::{self, Context, Level, Monitor, Phase};
 use crate::walls::{WallControl, WallLength};
 use crate::world::World;
 
@@ -44,8 +45,16 @@ pub struct Relaxed {
 /// Compresses a box whose walls are `left, right, bottom, top` (indices 0..4 in that order):
 /// left and bottom stay fixed, right and top are held at `c.pressure`. At the end all walls are
 /// fixed where they are. The contact law of `world` is used as it is: pass a frictionless,
-/// cohesionless law for the paper's preparation.
-pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagnosis> {
+/// cohesionless law for the paper's preparation. `watch` sees the frames it asks for.
+pub fn compress_box(
+    world: &mut World,
+    c: &Compression,
+    watch: &mut dyn Monitor,
+) -> Result<Relaxed, Diagnosis> {
+    let context = Context {
+        phase: Phase::Preparation,
+        reference: None,
+    };
     // Stage 1: close in fast through the dilute gas, where nothing resists.
     let mut steps = 0;
     if c.fast_speed > 0.0 {
@@ -57,11 +66,16 @@ pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagn
         world.set_wall_control(3, fast);
         let check = (c.check_every / 10).max(1);
         while area / crate::measure::box_area(world) < c.switch_fraction && steps < c.max_steps {
-            world.run(check)?;
+            monitor::run(world, check, watch, &context)?;
             steps += check;
         }
         world.walls[1].velocity = 0.0;
         world.walls[3].velocity = 0.0;
+        watch.event(
+            world,
+            Level::Info,
+            &format!("preparation: area fraction {} reached, walls now held at p = {} N/m", c.switch_fraction, c.pressure),
+        );
     }
     // Stage 2: the pressure takes over, the damping sets a gentle closing speed.
     let stress = |length| WallControl::Stress {
@@ -74,7 +88,7 @@ pub fn compress_box(world: &mut World, c: &Compression) -> Result<Relaxed, Diagn
     world.set_wall_control(3, stress(WallLength::Between(0, 1)));
     let mut ratio;
     let converged = loop {
-        world.run(c.check_every)?;
+        monitor::run(world, c.check_every, watch, &context)?;
         steps += c.check_every;
         let e = world.energies();
         ratio = (e.kinetic + e.rotational) / e.elastic.max(f64::MIN_POSITIVE);

@@ -9,6 +9,7 @@ mod cli;
 mod collisions;
 mod determinism;
 mod energy;
+mod fields;
 mod friction;
 mod luding_law;
 mod neighbour_search;

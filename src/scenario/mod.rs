@@ -63,6 +63,18 @@ pub struct Scenario {
 type Res<T> = Result<T, ScenarioError>;
 
 impl Scenario {
+    /// How often a recording of this scenario takes a frame (`[recording]`, see
+    /// [`RecordingSpec::every_steps`] for the default).
+    pub fn recording_cadence(&self) -> crate::monitor::Cadence {
+        use crate::monitor::Cadence;
+        let r = &self.spec.recording;
+        match (r.every_steps, r.every_time) {
+            (Some(k), _) => Cadence::Steps(k),
+            (None, Some(t)) => Cadence::Time(t),
+            (None, None) => Cadence::Steps(self.output_every.max(self.steps / 400).max(200)),
+        }
+    }
+
     /// Reads and checks a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Res<Self> {
         let path = path.as_ref();
@@ -322,6 +334,34 @@ impl Ctx {
         };
         let steps = (duration / dt).round().max(1.0) as u64;
         let output_every = ((interval / dt).round() as u64).max(1);
+        let r = &spec.recording;
+        if r.every_steps.is_some() && r.every_time.is_some() {
+            return Err(self.err(
+                "recording.every_time",
+                "both `every_steps` and `every_time` are given",
+                "keep one: every_steps = 500 (steps) or every_time = 1e-4 (seconds)",
+            ));
+        }
+        if r.every_steps == Some(0) {
+            return Err(self.err(
+                "recording.every_steps",
+                "every_steps = 0",
+                "give the steps between frames, at least 1",
+            ));
+        }
+        if let Some(t) = r.every_time {
+            self.positive("recording.every_time", t, "the simulated time between frames in seconds")?;
+        }
+        self.non_negative(
+            "recording.contact_force_min",
+            r.contact_force_min,
+            "a multiple of the mean normal force (0 draws every contact)",
+        )?;
+        self.positive(
+            "recording.strain_radius",
+            r.strain_radius,
+            "the coarse-graining radius in mean diameters, e.g. 3",
+        )?;
         let settings = Settings {
             dt,
             gravity,

@@ -26,6 +26,95 @@ pub struct ScenarioSpec {
     /// The paper's biaxial test (preparation, then loading). With it, the four walls are made
     /// from `particles.generate.region` and `[[walls]]` must be absent.
     pub biaxial: Option<BiaxialSpec>,
+    /// What a recording (`dem run … --save/--spawn/--connect`, `dem view`) shows; optional.
+    #[serde(default)]
+    pub recording: RecordingSpec,
+}
+
+/// `[recording]`: the frames of a Rerun recording. Used only when a recording is asked for.
+#[derive(Clone, Debug, Deserialize, PartialEq, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordingSpec {
+    /// Steps between frames. Default: one frame per `output_interval`, but at least 1/400 of the
+    /// run's steps apart and at least 200 steps apart (about 2 % of the step time at N = 1950).
+    pub every_steps: Option<u64>,
+    /// Simulated time between frames, s (instead of `every_steps`).
+    pub every_time: Option<f64>,
+    /// The field the disks are coloured by: "non-affine" (displacement minus the box's affine
+    /// motion, the default), "shear-strain" (local, coarse-grained), "rotation" (angle),
+    /// "spin" (angular velocity), "coordination" (contacts per disk).
+    #[serde(default)]
+    pub colour: ColourField,
+    /// Draw the contact network (force chains). Default true.
+    #[serde(default = "default_true")]
+    pub contacts: bool,
+    /// Draw only contacts whose |f^n| is at least this multiple of the frame's mean |f^n|.
+    /// Default 0 (all contacts); 1 shows the strong network.
+    #[serde(default)]
+    pub contact_force_min: f64,
+    /// Coarse-graining radius of the local strain field, in mean disk diameters. Default 3.
+    #[serde(default = "default_strain_radius")]
+    pub strain_radius: f64,
+}
+
+impl Default for RecordingSpec {
+    fn default() -> Self {
+        RecordingSpec {
+            every_steps: None,
+            every_time: None,
+            colour: ColourField::default(),
+            contacts: true,
+            contact_force_min: 0.0,
+            strain_radius: default_strain_radius(),
+        }
+    }
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_strain_radius() -> f64 {
+    3.0
+}
+
+/// The per-disk field a recording colours the disks by.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ColourField {
+    /// |displacement − affine displacement of the box| since the phase began, in mean diameters.
+    #[default]
+    NonAffine,
+    /// Maximum engineering shear strain of the coarse-grained displacement field since the
+    /// phase began.
+    ShearStrain,
+    /// Rotation angle since the phase began, rad.
+    Rotation,
+    /// Angular velocity, rad/s.
+    Spin,
+    /// Contacts per disk.
+    Coordination,
+}
+
+impl ColourField {
+    /// All fields, in menu order.
+    pub const ALL: [ColourField; 5] = [
+        ColourField::NonAffine,
+        ColourField::ShearStrain,
+        ColourField::Rotation,
+        ColourField::Spin,
+        ColourField::Coordination,
+    ];
+
+    /// The name used in scenario files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ColourField::NonAffine => "non-affine",
+            ColourField::ShearStrain => "shear-strain",
+            ColourField::Rotation => "rotation",
+            ColourField::Spin => "spin",
+            ColourField::Coordination => "coordination",
+        }
+    }
 }
 
 /// `[biaxial]`: frictionless isotropic preparation at `pressure`, then loading with the

@@ -1,0 +1,128 @@
+//! Watching a run at step boundaries: what a recorder (or the interactive debugger) needs from
+//! the run loops, without the loops knowing who watches.
+//!
+//! A run loop calls [`run`] instead of `World::run`: it splits the steps at the monitor's
+//! frames and hands it the world there. [`Unwatched`] is the monitor of a run nobody watches:
+//! it never asks for a frame, so the loop pays one branch per chunk of steps and builds nothing.
+
+use crate::diagnostics::Diagnosis;
+use crate::world::World;
+
+/// The phase of a run, as shown in a recording.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// A plain scenario run.
+    Run,
+    /// The biaxial test's isotropic, frictionless preparation.
+    Preparation,
+    /// The biaxial test's loading.
+    Loading,
+}
+
+impl Phase {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Run => "run",
+            Phase::Preparation => "preparation",
+            Phase::Loading => "loading",
+        }
+    }
+}
+
+/// The reference of the loading: box size and time at its start (strains are measured from it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// Box width at the start, m.
+    pub x0: f64,
+    /// Box height at the start, m.
+    pub z0: f64,
+    /// Time at the start, s.
+    pub t0: f64,
+}
+
+/// What the run loop knows about the frame beyond the world itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Context {
+    /// The phase.
+    pub phase: Phase,
+    /// The loading's reference box, when there is one.
+    pub reference: Option<Reference>,
+}
+
+/// How severe a logged event is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// A phase change, a parameter change, progress.
+    Info,
+    /// Something the user should look at.
+    Warning,
+    /// The run stopped on an error.
+    Error,
+}
+
+/// Something that watches a run.
+pub trait Monitor {
+    /// Steps from now to the next frame it wants (≥ 1), or `u64::MAX` for none.
+    fn steps_to_frame(&self, world: &World) -> u64;
+    /// The world at a step boundary where a frame is due.
+    fn frame(&mut self, world: &World, context: &Context);
+    /// A text event (phase change, warning, the reason a run stopped).
+    fn event(&mut self, world: &World, level: Level, text: &str);
+}
+
+/// The monitor of a run nobody watches.
+pub struct Unwatched;
+
+impl Monitor for Unwatched {
+    fn steps_to_frame(&self, _: &World) -> u64 {
+        u64::MAX
+    }
+    fn frame(&mut self, _: &World, _: &Context) {}
+    fn event(&mut self, _: &World, _: Level, _: &str) {}
+}
+
+/// How often a recorder takes a frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cadence {
+    /// Every k steps (k ≥ 1), counted from an origin (the start of the phase).
+    Steps(u64),
+    /// Every Δt of simulated time, s, on the first step at or after each multiple of Δt.
+    Time(f64),
+}
+
+impl Cadence {
+    /// Steps from `world`'s state to the next frame (≥ 1); step frames count from `origin`.
+    pub fn steps_to_next(&self, world: &World, origin: u64) -> u64 {
+        match *self {
+            Cadence::Steps(k) => {
+                let k = k.max(1);
+                k - world.step.saturating_sub(origin) % k
+            }
+            Cadence::Time(dt) => {
+                let next = ((world.time / dt).floor() + 1.0) * dt;
+                (((next - world.time) / world.settings.dt).ceil() as u64).max(1)
+            }
+        }
+    }
+}
+
+/// Runs `steps` steps of `world`, stopping at each frame the monitor wants to hand it the world.
+pub fn run(
+    world: &mut World,
+    steps: u64,
+    monitor: &mut dyn Monitor,
+    context: &Context,
+) -> Result<(), Diagnosis> {
+    let mut left = steps;
+    while left > 0 {
+        let to_frame = monitor.steps_to_frame(world);
+        let chunk = left.min(to_frame);
+        world.run(chunk)?;
+        left -= chunk;
+        if chunk == to_frame {
+            monitor.frame(world, context);
+        }
+    }
+    Ok(())
+}
