@@ -41,6 +41,7 @@ pub mod plots;
 pub mod prepare;
 pub mod restart;
 pub mod scenario;
+pub mod session;
 pub mod sweep;
 pub mod timestep;
 pub mod walls;

@@ -61,6 +61,19 @@ pub enum Level {
     Error,
 }
 
+/// What a recording's frames look like; changeable while recording.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Display {
+    /// The field the disks are coloured by.
+    pub colour: crate::scenario::ColourField,
+    /// Draw the contact network.
+    pub contacts: bool,
+    /// Draw only contacts with |f^n| ≥ this × the frame's mean |f^n|.
+    pub contact_force_min: f64,
+    /// Coarse-graining radius of the local strain, mean diameters.
+    pub strain_radius: f64,
+}
+
 /// Something that watches a run.
 pub trait Monitor {
     /// Steps from now to the next frame it wants (≥ 1), or `u64::MAX` for none.
@@ -69,6 +82,18 @@ pub trait Monitor {
     fn frame(&mut self, world: &World, context: &Context);
     /// A text event (phase change, warning, the reason a run stopped).
     fn event(&mut self, world: &World, level: Level, text: &str);
+    /// A parameter changed by the user (logged as an event and a series by a recorder).
+    fn parameter(&mut self, world: &World, name: &str, value: f64) {
+        self.event(world, Level::Info, &format!("parameter: {name} = {value}"));
+    }
+    /// A new frame rate, from the next frame on.
+    fn set_cadence(&mut self, _cadence: Cadence) {}
+    /// New looks, from the next frame on.
+    fn set_display(&mut self, _display: Display) {}
+    /// Frames sent and dropped so far.
+    fn frames(&self) -> (u64, u64) {
+        (0, 0)
+    }
 }
 
 /// The monitor of a run nobody watches.

@@ -180,6 +180,37 @@ impl World {
         self.path_origins[k] = (w.offset, self.time);
     }
 
+    /// Changes the period of wall `k`'s cosine path from now on without a jump: the wall keeps
+    /// its position and the phase of its path (the fraction of the travel done), and moves on at
+    /// the new rate (its speed scales by T_old/T_new). Returns false if the wall is not on a
+    /// cosine path or `period` is not positive.
+    pub fn retime_cosine(&mut self, k: usize, period: f64) -> bool {
+        let w = &mut self.walls[k];
+        let WallControl::Cosine {
+            travel,
+            period: old,
+            start,
+        } = w.control
+        else {
+            return false;
+        };
+        if !(period > 0.0 && period.is_finite()) {
+            return false;
+        }
+        let t = self.time;
+        let theta = (2.0 * std::f64::consts::PI * (t - start) / old).clamp(0.0, std::f64::consts::PI);
+        let start_new = t - theta * period / (2.0 * std::f64::consts::PI);
+        // u(t) = u0 + travel (1 − cos θ)/2 must still give the wall's offset now.
+        let u0 = w.offset - travel * 0.5 * (1.0 - theta.cos());
+        w.control = WallControl::Cosine {
+            travel,
+            period,
+            start: start_new,
+        };
+        self.path_origins[k] = (u0, self.path_origins[k].1);
+        true
+    }
+
     fn kick_walls(&mut self, dt: f64) {
         for w in &mut self.walls {
             if w.is_stress_controlled() {

@@ -14,4 +14,5 @@ mod friction;
 mod luding_law;
 mod neighbour_search;
 mod restart;
+mod session;
 mod walls;
