@@ -42,6 +42,7 @@ pub mod prepare;
 pub mod restart;
 pub mod scenario;
 pub mod session;
+pub mod study;
 pub mod sweep;
 pub mod timestep;
 pub mod walls;

@@ -306,3 +306,54 @@ fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Res
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
     finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
+
+/// A log-log chart of several curves (points joined), e.g. error against time step.
+pub fn loglog(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    curves: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<()> {
+    let root = canvas(path)?;
+    let finite = |v: f64| v.is_finite() && v > 0.0;
+    let xs: Vec<f64> = curves.iter().flat_map(|c| c.1.iter().map(|p| p.0)).filter(|v| finite(*v)).collect();
+    let ys: Vec<f64> = curves.iter().flat_map(|c| c.1.iter().map(|p| p.1)).filter(|v| finite(*v)).collect();
+    let span = |v: &[f64]| {
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().cloned().fold(0.0, f64::max);
+        if lo.is_finite() && hi > lo { (lo / 1.5)..(hi * 1.5) } else { 1e-3..1.0 }
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 26))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d(span(&xs).log_scale(), span(&ys).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 16))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()?;
+    for (i, (name, pts)) in curves.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let pts: Vec<(f64, f64)> = pts.iter().copied().filter(|p| finite(p.0) && finite(p.1)).collect();
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

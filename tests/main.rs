@@ -15,4 +15,5 @@ mod luding_law;
 mod neighbour_search;
 mod restart;
 mod session;
+mod studies;
 mod walls;
