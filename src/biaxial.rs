@@ -304,6 +304,7 @@ pub fn run_watched(
         ),
     );
     watch.frame(&w, &context);
+    let mut warned = false;
     let end = loop {
         let done = w.step - loading.step0;
         let due = loading.rows.is_empty() || done % s.output_every == 0 || done >= total;
@@ -317,6 +318,13 @@ pub fn run_watched(
                 Ok(e) => e,
                 Err(d) => break End::BlewUp(d),
             };
+            if !warned {
+                if let Some(text) = crate::diagnostics::multi_contact_warning(&w, s.dt_critical) {
+                    bar.suspend(|| eprintln!("warning: {text}"));
+                    watch.event(&w, Level::Warning, &text);
+                    warned = true;
+                }
+            }
             let (r, b) = row(&w, &loading);
             let (s1, s2) = b.stress.principal();
             writeln!(

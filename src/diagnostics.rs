@@ -145,3 +145,24 @@ fn impact_fix(f: &mut fmt::Formatter<'_>, dt: f64) -> fmt::Result {
          preparation_speed), give particles lower speeds, or use stiffer contacts; the limit is simulation.max_overlap"
     )
 }
+
+/// A warning when the contacts of one disk make the stability bound tighter than the time
+/// step: a disk with Z contacts vibrates up to √Z times faster than a pair (Gershgorin on the
+/// contact stiffness), so the bound becomes Δt_pair/√Z. `None` while Δt is below it.
+pub fn multi_contact_warning(w: &crate::world::World, dt_pair_bound: f64) -> Option<String> {
+    let z = crate::fields::coordination(
+        w.particles.len(),
+        &w.pairs.pairs,
+        w.outcomes.iter().map(|o| o.overlap),
+    );
+    let (i, &zmax) = z.iter().enumerate().max_by_key(|(_, &z)| z)?;
+    let bound = dt_pair_bound / (zmax.max(1) as f64).sqrt();
+    (w.settings.dt > bound).then(|| {
+        format!(
+            "at step {}, particle {i} has {zmax} contacts: the multi-contact stability bound Δt_pair/√Z = {bound:.3e} s is below dt = {:.3e} s; if the run blows up, use dt ≤ {:.3e} s",
+            w.step,
+            w.settings.dt,
+            0.5 * bound
+        )
+    })
+}

@@ -101,6 +101,10 @@ pub struct World {
     initial_energy: Option<(f64, f64)>,
     /// Largest energy scale seen, for the energy-growth check.
     energy_scale: f64,
+    /// The step and time from which the clock counts with the current Δt:
+    /// time = t0 + (step − step0)·Δt (exact multiples, no accumulated rounding).
+    #[serde(default)]
+    clock: (u64, f64),
 }
 
 impl World {
@@ -129,6 +133,7 @@ impl World {
             build_wall_offsets: vec![0.0; n_walls],
             initial_energy: None,
             energy_scale: 0.0,
+            clock: (0, 0.0),
         };
         world.rebuild_neighbours();
         world.compute_forces();
@@ -144,7 +149,7 @@ impl World {
         // 2. Drift: x(t+Δt) = x(t) + v(t+Δt/2)·Δt; driven walls follow their path.
         integrate::drift(&mut self.particles, dt);
         self.move_walls(dt);
-        self.time = (self.step + 1) as f64 * dt;
+        self.time = self.time_at(self.step + 1);
         self.step += 1;
         // 3. Neighbour list: rebuilt only when something moved more than half the skin.
         if self.neighbours_stale() {
@@ -158,6 +163,18 @@ impl World {
         // 6. Bookkeeping and blow-up checks.
         self.account_work(dt);
         self.check_overlaps(worst_pair)
+    }
+
+    /// The time at step `step` with the current Δt, s.
+    fn time_at(&self, step: u64) -> f64 {
+        self.clock.1 + (step - self.clock.0) as f64 * self.settings.dt
+    }
+
+    /// Changes the time step from the next step on (the clock and the walls' paths continue
+    /// from here). Check it against the stability bound first (`Scenario` does for its own).
+    pub fn set_dt(&mut self, dt: f64) {
+        self.clock = (self.step, self.time);
+        self.settings.dt = dt;
     }
 
     /// Runs `steps` steps, stopping at the first failure.
@@ -220,7 +237,7 @@ impl World {
     }
 
     fn move_walls(&mut self, dt: f64) {
-        let t_new = (self.step + 1) as f64 * dt;
+        let t_new = self.time_at(self.step + 1);
         for (w, &(u0, t0)) in self.walls.iter_mut().zip(&self.path_origins) {
             match w.prescribed_offset(t_new, u0, t0) {
                 Some(u) => {

@@ -26,3 +26,23 @@ fn undamped_collisions_converge_at_second_order_and_damped_ones_at_first() {
     // undamped, about 1 % damped.
     assert!(accuracy::linear_collision(0.0, &[40.0])[0].points[0].error < 1e-3);
 }
+
+#[test]
+fn every_scene_of_the_stability_suite_gives_its_expected_outcome() {
+    for (file, expected) in stability::SUITE {
+        let r = stability::run_scene(&std::path::Path::new("scenarios/stability").join(file));
+        assert_eq!(r.outcome.kind(), expected, "{file}: {:?}", r.outcome);
+        match &r.outcome {
+            stability::Outcome::Refused(m) => assert!(m.contains("fix:") && m.contains(file), "{file}: {m}"),
+            stability::Outcome::Stopped(m) => assert!(m.contains("step"), "{file}: {m}"),
+            stability::Outcome::Stable => assert!(r.max_overlap < 0.2, "{file}: overlap {}", r.max_overlap),
+        }
+    }
+    // No damping for 10⁶ steps: the energy drifts by less than 0.1 %.
+    let gas = stability::run_scene(std::path::Path::new("scenarios/stability/undamped-1e6.toml"));
+    assert_eq!(gas.steps, 1_000_000);
+    assert!(gas.energy_change.abs() < 1e-3, "drift {}", gas.energy_change);
+    // The dense packing at 0.9 of the pair bound was warned about before it blew up.
+    let dense = stability::run_scene(std::path::Path::new("scenarios/stability/dense-dt-0.9.toml"));
+    assert!(dense.warning.is_some() && dense.multi_contact_margin < 1.0);
+}

@@ -256,3 +256,77 @@ pub fn analytic(resolutions: &[f64]) -> Vec<Curve> {
     out.push(slide_to_roll(resolutions));
     out
 }
+
+/// One biaxial run of the study: its setting, measured values and run time.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct BiaxialPoint {
+    /// Time step, s.
+    pub dt: f64,
+    /// Period T of the top wall, s.
+    pub period: f64,
+    /// Peak inertial number.
+    pub inertial_number: f64,
+    /// Peak deviator σzz − σxx, N/m.
+    pub peak_deviator: f64,
+    /// Friction angle at the peak, asin((σzz − σxx)/(σzz + σxx)), degrees.
+    pub peak_angle: f64,
+    /// Critical-state deviator, N/m.
+    pub critical_deviator: f64,
+    /// Wall-clock time of the loading, s.
+    pub run_time: f64,
+}
+
+/// Runs the loading of `base` (its preparation shared by every case, made once at the base
+/// time step) for each `(dt, period)`; the first case is the reference.
+pub fn biaxial_cases(
+    base: &crate::scenario::Scenario,
+    cases: &[(f64, f64)],
+    work: &std::path::Path,
+) -> anyhow::Result<Vec<BiaxialPoint>> {
+    use crate::biaxial;
+    let cache = work.join("preparations");
+    let prepared = biaxial::prepared(base, &cache)?;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut out = Vec::new();
+    for (k, &(dt, period)) in cases.iter().enumerate() {
+        let text = base
+            .text
+            .lines()
+            .map(|l| {
+                let key = l.split('=').next().unwrap_or("").trim();
+                match key {
+                    "dt" => format!("dt = {dt:e}"),
+                    "period" => format!("period = {period:e}"),
+                    _ => l.to_owned(),
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let case = crate::scenario::Scenario::from_text(&base.path, &text)
+            .map_err(|e| anyhow::anyhow!("study case dt = {dt:e}, T = {period}: {e}"))?;
+        // The case's preparation is the base one, stepped from here on with the case's dt.
+        let mut w = prepared.clone();
+        w.set_dt(dt);
+        let key = biaxial::preparation_key(&case);
+        crate::restart::save(&w, &cache.join(format!("prep-{key}.json")))?;
+        let dir = work.join(format!("case-{k}"));
+        let start = Instant::now();
+        let end = biaxial::run(&case, &dir, &cache, None, &stop, false)?;
+        let run_time = start.elapsed().as_secs_f64();
+        let s = match end {
+            biaxial::End::Done(s) => s,
+            biaxial::End::BlewUp(d) => anyhow::bail!("study case dt = {dt:e}, T = {period}: {d}"),
+            biaxial::End::Interrupted => anyhow::bail!("interrupted"),
+        };
+        out.push(BiaxialPoint {
+            dt,
+            period,
+            inertial_number: s.inertial_number,
+            peak_deviator: s.peak_deviator,
+            peak_angle: (s.peak_deviator / (s.peak_sigma_zz + s.peak_sigma_xx)).asin().to_degrees(),
+            critical_deviator: s.critical_deviator,
+            run_time,
+        });
+    }
+    Ok(out)
+}

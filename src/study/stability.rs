@@ -69,3 +69,130 @@ pub fn measured_limit(k: f64, zeta: f64) -> f64 {
     }
     0.5 * (lo + hi)
 }
+
+/// How a scene of the stability suite ended.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub enum Outcome {
+    /// Ran to the end without a failure.
+    Stable,
+    /// `dem check` refused it (the message names the field and the fix).
+    Refused(String),
+    /// Stopped at run time with a diagnosis.
+    Stopped(String),
+}
+
+impl Outcome {
+    /// "stable", "refused", "stopped".
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Outcome::Stable => "stable",
+            Outcome::Refused(_) => "refused",
+            Outcome::Stopped(_) => "stopped",
+        }
+    }
+}
+
+/// A scene's result.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SceneResult {
+    /// Scenario file.
+    pub file: String,
+    /// Its title.
+    pub title: String,
+    /// What happened.
+    pub outcome: Outcome,
+    /// Steps run.
+    pub steps: u64,
+    /// (E_end − E_0 − W) / max(E_0, E_end, W): energy gained beyond the work put in
+    /// (negative: dissipated), relative.
+    pub energy_change: f64,
+    /// Largest overlap seen at the outputs, relative to the smaller radius of the pair.
+    pub max_overlap: f64,
+    /// Largest number of contacts of one disk seen.
+    pub max_coordination: u32,
+    /// The multi-contact bound Δt_pair/√Z_max over Δt (< 1: tighter than the time step).
+    pub multi_contact_margin: f64,
+    /// The run-time warning `dem run` gives when the margin drops below 1.
+    pub warning: Option<String>,
+}
+
+/// The stability suite's scenes with the outcome each must have.
+pub const SUITE: [(&str, &str); 13] = [
+    ("dt-0.5.toml", "stable"),
+    // Stable integration (the pressed-disk limit is at 1.0), but the energy error within one
+    // contact exceeds the run-time check's 5 %: stopped as inaccurate.
+    ("dt-0.9.toml", "stopped"),
+    ("dt-1.0.toml", "refused"),
+    ("dt-1.1.toml", "refused"),
+    ("stiff-k2-1e8.toml", "stable"),
+    ("soft-k1-0.05.toml", "stable"),
+    ("sticky-kc-5.toml", "stable"),
+    ("radius-1-10.toml", "stable"),
+    ("impact-10ms.toml", "stable"),
+    ("pressure-1e4.toml", "stopped"),
+    ("undamped-1e6.toml", "stable"),
+    ("mu-10.toml", "stable"),
+    ("dense-dt-0.9.toml", "stopped"),
+];
+
+/// Runs one scene: checked as `dem check` does, then stepped with the run-time checks of
+/// `dem run` (energy growth beyond 5 %, overlaps beyond `max_overlap`).
+pub fn run_scene(path: &std::path::Path) -> SceneResult {
+    let file = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    let s = match crate::scenario::Scenario::load(path) {
+        Ok(s) => s,
+        Err(e) => {
+            return SceneResult {
+                file,
+                title: String::new(),
+                outcome: Outcome::Refused(e.to_string()),
+                steps: 0,
+                energy_change: 0.0,
+                max_overlap: 0.0,
+                max_coordination: 0,
+                multi_contact_margin: f64::INFINITY,
+                warning: None,
+            }
+        }
+    };
+    let mut w = s.world();
+    let e0 = w.energies().total();
+    let (mut max_overlap, mut zmax) = (0.0f64, 0u32);
+    let mut outcome = Outcome::Stable;
+    let mut warning = None;
+    loop {
+        if warning.is_none() {
+            warning = crate::diagnostics::multi_contact_warning(&w, s.dt_critical);
+        }
+        if let Err(d) = w.check_health(0.05) {
+            outcome = Outcome::Stopped(d.to_string());
+            break;
+        }
+        let r = &w.particles.radius;
+        for (o, &[i, j]) in w.outcomes.iter().zip(&w.pairs.pairs) {
+            max_overlap = max_overlap.max(o.overlap / r[i as usize].min(r[j as usize]));
+        }
+        let z = crate::fields::coordination(w.particles.len(), &w.pairs.pairs, w.outcomes.iter().map(|o| o.overlap));
+        zmax = zmax.max(z.into_iter().max().unwrap_or(0));
+        if w.step >= s.steps {
+            break;
+        }
+        if let Err(d) = w.run(s.output_every.min(s.steps - w.step)) {
+            outcome = Outcome::Stopped(d.to_string());
+            break;
+        }
+    }
+    let e1 = w.energies().total();
+    SceneResult {
+        file,
+        title: s.spec.title.clone(),
+        outcome,
+        steps: w.step,
+        energy_change: (e1 - e0 - w.work_in)
+            / e0.abs().max(e1.abs()).max(w.work_in.abs()).max(f64::MIN_POSITIVE),
+        max_overlap,
+        max_coordination: zmax,
+        multi_contact_margin: s.dt_critical / (zmax.max(1) as f64).sqrt() / s.dt,
+        warning,
+    }
+}
