@@ -105,6 +105,18 @@ pub fn prepared_watched(
         return Ok(w);
     }
     let b = spec(s);
+    // The preparation's wall damping is integrated explicitly: stable for γ Δt/m_w < 2.
+    let c = preparation_damping(s) * s.dt / b.wall_mass;
+    anyhow::ensure!(
+        c < 2.0,
+        "{}: field `biaxial.preparation_speed`: the preparation's wall damping p·L/speed = {:.3e} kg/s on walls of {:e} kg is unstable at dt = {:e} s (damping·dt/mass = {c:.2} ≥ 2)\n  fix: raise biaxial.wall_mass to at least {:.2e} kg or preparation_speed to at least {:.3} m/s",
+        s.path.display(),
+        preparation_damping(s),
+        b.wall_mass,
+        s.dt,
+        b.wall_mass * c / 1.9,
+        preparation_speed(s) * c / 1.9
+    );
     let mut w = s.world();
     w.law = preparation_law(&s.law);
     let c = Compression {

@@ -352,18 +352,6 @@ impl Ctx {
                 }
             }
         }
-        if let Some(b) = &spec.biaxial {
-            let side = (particles.total_area() / 0.75).sqrt();
-            let speed = b.preparation_speed.unwrap_or((0.1 * b.pressure / 100.0).clamp(0.02, 0.5));
-            let c = b.pressure * side / speed * dt / b.wall_mass;
-            if c >= 2.0 {
-                return Err(self.err(
-                    "biaxial.preparation_speed",
-                    format!("the preparation's wall damping p·L/speed = {:.3e} kg/s on walls of {:e} kg is unstable at dt = {dt:e} s (damping·dt/mass = {c:.2} ≥ 2)", b.pressure * side / speed, b.wall_mass),
-                    format!("raise biaxial.wall_mass to at least {:.2e} kg or preparation_speed to at least {:.3} m/s", b.wall_mass * c / 1.9, speed * c / 1.9),
-                ));
-            }
-        }
         let r = &spec.recording;
         if r.every_steps.is_some() && r.every_time.is_some() {
             return Err(self.err(

@@ -26,7 +26,6 @@ pub fn run_accuracy(out: &Path) -> anyhow::Result<String> {
             .join(" / ");
         writeln!(md, "| {} | {:.6e} | {:.2} | {err} | {time} |", c.name, c.exact, c.order)?;
     }
-    std::fs::write(out.join("accuracy.md"), &md)?;
     std::fs::write(out.join("accuracy.json"), serde_json::to_string_pretty(&curves)?)?;
     let by = |f: fn(&accuracy::Point) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
         curves
@@ -38,6 +37,7 @@ pub fn run_accuracy(out: &Path) -> anyhow::Result<String> {
     crate::plots::loglog(&out.join("work_precision.png"), "Work-precision: error against run time", "run time (s)", "relative error", &by(|p| p.run_time))?;
     md.push('\n');
     md.push_str(&biaxial_study(out)?);
+    std::fs::write(out.join("accuracy.md"), &md)?;
     Ok(md)
 }
 
@@ -53,10 +53,11 @@ fn biaxial_study(out: &Path) -> anyhow::Result<String> {
     let base = crate::scenario::Scenario::load(STUDY_BIAXIAL).map_err(|e| anyhow::anyhow!("{e}"))?;
     let b = base.spec.biaxial.as_ref().expect("a biaxial scenario");
     let (dt0, t0) = (base.dt, b.period);
-    // Time step at the base period (reference Δt/2), then the period at the base Δt (reference 8 T).
+    // The time step at a quasi-static period 4 T (reference Δt/2), then the period at the base
+    // Δt (reference 8 T).
     let dts = [0.5 * dt0, dt0, 2.0 * dt0, 4.0 * dt0, 8.0 * dt0, 16.0 * dt0];
     let periods = [8.0 * t0, 4.0 * t0, 2.0 * t0, t0, 0.5 * t0, 0.25 * t0];
-    let by_dt = accuracy::biaxial_cases(&base, &dts.map(|d| (d, t0)), &out.join("biaxial-dt"))?;
+    let by_dt = accuracy::biaxial_cases(&base, &dts.map(|d| (d, 4.0 * t0)), &out.join("biaxial-dt"))?;
     let by_t = accuracy::biaxial_cases(&base, &periods.map(|t| (dt0, t)), &out.join("biaxial-period"))?;
     std::fs::write(out.join("biaxial.json"), serde_json::to_string_pretty(&(&by_dt, &by_t))?)?;
     let mut md = String::new();
