@@ -293,19 +293,35 @@ impl World {
         let dt = self.settings.dt;
         let law = self.law;
         // 4a. Pair contacts, in parallel; each pair writes only its own history and outcome.
-        let worst = dispatch_law!(law, |n, t| pair_forces(
-            n,
-            t,
-            &self.particles,
-            &self.pairs.pairs,
-            &mut self.pairs.history,
-            &mut self.outcomes,
-            dt
-        ));
-        // 4b. Sum each particle's pair forces in a fixed order (increasing pair index), so the
-        //     result is bit-identical for any number of threads.
+        // 4b. Each particle's pair forces are summed in a fixed order (increasing pair index),
+        //     so the result is bit-identical for any number of threads: on one thread while
+        //     the pairs are computed (in pair order), on several in a gather pass afterwards.
         let frictional = law.friction.is_some();
-        gather(&mut self.particles, &self.pairs, &self.outcomes, frictional);
+        let one_thread = rayon::current_num_threads() == 1;
+        let worst = {
+            let p = &mut self.particles;
+            let scatter = if one_thread {
+                p.force.iter_mut().for_each(|f| *f = DVec2::ZERO);
+                p.torque.iter_mut().for_each(|t| *t = 0.0);
+                Some((&mut p.force[..], &mut p.torque[..], frictional))
+            } else {
+                None
+            };
+            let state = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
+            dispatch_law!(law, |n, t| pair_forces(
+                n,
+                t,
+                state,
+                &self.pairs.pairs,
+                &mut self.pairs.history,
+                &mut self.outcomes,
+                dt,
+                scatter
+            ))
+        };
+        if !one_thread {
+            gather(&mut self.particles, &self.pairs, &self.outcomes, frictional);
+        }
         // 4c. Wall contacts, wall by wall, particle by particle (few: O(√N)).
         for w in &mut self.walls {
             let wall_law = w.law;
@@ -515,16 +531,23 @@ impl World {
 }
 
 #[allow(clippy::too_many_arguments)]
+/// Particle state read by the pair loop: positions, velocities, spins, radii.
+type PairState<'a> = (&'a [DVec2], &'a [DVec2], &'a [f64], &'a [f64]);
+/// Force and torque arrays to add each pair into as it is computed (one thread), and whether
+/// torques are summed (frictional law).
+type Scatter<'a> = Option<(&'a mut [DVec2], &'a mut [f64], bool)>;
+
+#[allow(clippy::too_many_arguments)]
 fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     normal: &N,
     tangential: &T,
-    p: &Particles,
+    (pos, vel, omega, radius): PairState<'_>,
     pairs: &[[u32; 2]],
     history: &mut [ContactHistory],
     outcomes: &mut [PairOutcome],
     dt: f64,
+    scatter: Scatter<'_>,
 ) -> (f64, usize) {
-    let (pos, vel, omega, radius) = (&p.pos, &p.vel, &p.omega, &p.radius);
     let contact =
         |(k, ((&[i, j], h), o)): (usize, ((&[u32; 2], &mut ContactHistory), &mut PairOutcome))| {
             let (i, j) = (i as usize, j as usize);
@@ -572,7 +595,27 @@ fn pair_forces<N: NormalLaw, T: TangentialLaw>(
         };
     // One thread: a plain loop (no scheduling cost); more: rayon. Each pair writes only its
     // own slots and the reduction picks the same maximum either way, so results are identical.
-    if rayon::current_num_threads() == 1 {
+    if let Some((force, torque, frictional)) = scatter {
+        // The same additions, in the same order, as `gather` (zero outcomes included, so even
+        // the signs of zeros agree).
+        let mut worst = (0.0, 0);
+        for (k, ((pair, h), o)) in pairs
+            .iter()
+            .zip(history.iter_mut())
+            .zip(outcomes.iter_mut())
+            .enumerate()
+        {
+            worst = worst_of(worst, contact((k, ((pair, &mut *h), &mut *o))));
+            let (i, j) = (pair[0] as usize, pair[1] as usize);
+            force[i] += o.force;
+            force[j] -= o.force;
+            if frictional {
+                torque[i] += o.torque_i;
+                torque[j] += o.torque_j;
+            }
+        }
+        worst
+    } else if rayon::current_num_threads() == 1 {
         pairs
             .iter()
             .zip(history.iter_mut())

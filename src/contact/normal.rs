@@ -87,6 +87,7 @@ impl NormalLaw for LinearNormal {
 ///   overlap, so a pair that separates in the zero-force window and comes back reloads from
 ///   where it is (§2.5).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(from = "LudingParams", into = "LudingParams")]
 pub struct LudingNormal {
     /// Loading (plastic) stiffness k1, N/m.
     pub k1: f64,
@@ -100,6 +101,37 @@ pub struct LudingNormal {
     pub phi_f: Option<f64>,
     /// k̂2/(k̂2 − k1)·φf: δ*max per unit a12 ([L08] eq. 7). Derived in [`LudingNormal::new`].
     dstar_per_a12: f64,
+    /// 1 − k1/k̂2: δ0/δmax for the constant k2 (no φf, or δmax at δ*max). Derived.
+    plastic_fraction: f64,
+}
+
+/// The parameters of [`LudingNormal`] as stored (restart files): the derived constants are
+/// recomputed on reading, so files stay valid when they change.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct LudingParams {
+    k1: f64,
+    k2: f64,
+    kc: f64,
+    gamma: f64,
+    phi_f: Option<f64>,
+}
+
+impl From<LudingParams> for LudingNormal {
+    fn from(p: LudingParams) -> Self {
+        LudingNormal::new(p.k1, p.k2, p.kc, p.gamma, p.phi_f)
+    }
+}
+
+impl From<LudingNormal> for LudingParams {
+    fn from(l: LudingNormal) -> Self {
+        LudingParams {
+            k1: l.k1,
+            k2: l.k2,
+            kc: l.kc,
+            gamma: l.gamma,
+            phi_f: l.phi_f,
+        }
+    }
 }
 
 impl LudingNormal {
@@ -117,6 +149,7 @@ impl LudingNormal {
             gamma,
             phi_f,
             dstar_per_a12,
+            plastic_fraction: 1.0 - k1 / k2,
         }
     }
 
@@ -144,8 +177,12 @@ impl LudingNormal {
         if delta > *delta_max {
             *delta_max = delta.min(delta_star);
         }
-        let k2 = self.k2_of(*delta_max, delta_star);
-        let delta0 = (1.0 - self.k1 / k2) * *delta_max;
+        let (k2, delta0) = if self.phi_f.is_none() || *delta_max >= delta_star {
+            (self.k2, self.plastic_fraction * *delta_max)
+        } else {
+            let k2 = self.k2_of(*delta_max, delta_star);
+            (k2, (1.0 - self.k1 / k2) * *delta_max)
+        };
         let f = k2 * (delta - delta0); // = k1·δ on virgin loading
         let f_adhesive = -self.kc * delta;
         if f >= f_adhesive {
