@@ -28,16 +28,40 @@ pub fn half_kick(p: &mut Particles, dt: f64) {
         .for_each(|((w, t), ii)| *w += t * ii * h);
 }
 
-/// x += v·Δt and θ += ω·Δt for every particle.
-pub fn drift(p: &mut Particles, dt: f64) {
-    p.pos
-        .par_iter_mut()
-        .zip(p.vel.par_iter())
-        .with_min_len(MIN_LEN)
-        .for_each(|(x, v)| *x += *v * dt);
+/// x += v·Δt and θ += ω·Δt for every particle. Returns the largest squared distance of a
+/// particle from its position in `reference` (the last neighbour build), measured in the same
+/// pass.
+pub fn drift(p: &mut Particles, dt: f64, reference: &[glam::DVec2]) -> f64 {
+    let max_move2 = if reference.len() != p.pos.len() {
+        // No reference for every particle: move them all and ask for a rebuild.
+        p.pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter())
+            .for_each(|(x, v)| *x += *v * dt);
+        f64::INFINITY
+    } else if rayon::current_num_threads() == 1 {
+        let mut m: f64 = 0.0;
+        for ((x, v), r) in p.pos.iter_mut().zip(&p.vel).zip(reference) {
+            *x += *v * dt;
+            m = m.max((*x - *r).length_squared());
+        }
+        m
+    } else {
+        p.pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter())
+            .zip(reference.par_iter())
+            .with_min_len(MIN_LEN)
+            .map(|((x, v), r)| {
+                *x += *v * dt;
+                (*x - *r).length_squared()
+            })
+            .reduce(|| 0.0, f64::max)
+    };
     p.angle
         .par_iter_mut()
         .zip(p.omega.par_iter())
         .with_min_len(MIN_LEN)
         .for_each(|(a, w)| *a += w * dt);
+    max_move2
 }

@@ -147,12 +147,12 @@ impl World {
         integrate::half_kick(&mut self.particles, dt);
         self.kick_walls(dt);
         // 2. Drift: x(t+Δt) = x(t) + v(t+Δt/2)·Δt; driven walls follow their path.
-        integrate::drift(&mut self.particles, dt);
+        let max_move2 = integrate::drift(&mut self.particles, dt, &self.build_pos);
         self.move_walls(dt);
         self.time = self.time_at(self.step + 1);
         self.step += 1;
         // 3. Neighbour list: rebuilt only when something moved more than half the skin.
-        if self.neighbours_stale() {
+        if self.neighbours_stale(max_move2) {
             self.rebuild_neighbours();
         }
         // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
@@ -215,7 +215,8 @@ impl World {
             return false;
         }
         let t = self.time;
-        let theta = (2.0 * std::f64::consts::PI * (t - start) / old).clamp(0.0, std::f64::consts::PI);
+        let theta =
+            (2.0 * std::f64::consts::PI * (t - start) / old).clamp(0.0, std::f64::consts::PI);
         let start_new = t - theta * period / (2.0 * std::f64::consts::PI);
         // u(t) = u0 + travel (1 − cos θ)/2 must still give the wall's offset now.
         let u0 = w.offset - travel * 0.5 * (1.0 - theta.cos());
@@ -249,7 +250,10 @@ impl World {
         }
     }
 
-    fn neighbours_stale(&self) -> bool {
+    /// True when a particle moved more than half the skin since the last build (`max_move2`:
+    /// the largest squared move, from the drift), or a wall and a particle together more than
+    /// the skin.
+    fn neighbours_stale(&self, max_move2: f64) -> bool {
         let half_skin = 0.5 * self.settings.skin;
         let wall_moved = self
             .walls
@@ -257,14 +261,6 @@ impl World {
             .zip(&self.build_wall_offsets)
             .map(|(w, u)| (w.offset - u).abs())
             .fold(0.0, f64::max);
-        let max_move2 = self
-            .particles
-            .pos
-            .par_iter()
-            .zip(self.build_pos.par_iter())
-            .with_min_len(4096)
-            .map(|(p, q)| (*p - *q).length_squared())
-            .reduce(|| 0.0, f64::max);
         let max_move = max_move2.sqrt();
         max_move > half_skin || max_move + wall_moved > self.settings.skin
     }
