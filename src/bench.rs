@@ -159,8 +159,8 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         check_every: 2_000,
         max_steps: 2_000_000,
     };
-    let relaxed =
-        prepare::compress_box(&mut world, &compression, &mut crate::monitor::Unwatched).expect("the benchmark packing compresses");
+    let relaxed = prepare::compress_box(&mut world, &compression, &mut crate::monitor::Unwatched)
+        .expect("the benchmark packing compresses");
     assert!(
         relaxed.converged,
         "the benchmark packing relaxes: {relaxed:?}"
@@ -236,12 +236,25 @@ pub struct Timing {
 
 /// Times `steps` steps of `world` (after `steps/10` warm-up steps) on the current rayon pool.
 pub fn time_steps(world: &mut World, steps: u64) -> Timing {
+    time_steps_watched(world, steps, &mut crate::monitor::Unwatched)
+}
+
+/// [`time_steps`] with a monitor watching (e.g. a recorder, to measure its cost).
+pub fn time_steps_watched(
+    world: &mut World,
+    steps: u64,
+    watch: &mut dyn crate::monitor::Monitor,
+) -> Timing {
     world
         .run(steps / 10)
         .expect("the benchmark scene is stable");
     let builds = world.neighbour_builds;
+    let context = crate::monitor::Context {
+        phase: crate::monitor::Phase::Run,
+        reference: None,
+    };
     let start = Instant::now();
-    world.run(steps).expect("the benchmark scene is stable");
+    crate::monitor::run(world, steps, watch, &context).expect("the benchmark scene is stable");
     let elapsed = start.elapsed().as_secs_f64();
     Timing {
         particles: world.particles.len(),

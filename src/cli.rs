@@ -15,6 +15,7 @@ use crate::bench::{self, BenchLaw};
 use crate::biaxial;
 use crate::contact::NormalModel;
 use crate::diagnostics::Diagnosis;
+use crate::monitor::{self, Monitor};
 use crate::output::{self, SeriesWriter};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::timestep;
@@ -59,6 +60,30 @@ pub enum Command {
         /// Biaxial scenarios: folder of cached preparations (default: OUT/../preparations).
         #[arg(long)]
         prep_cache: Option<PathBuf>,
+        /// Rerun recording (optional; the CSV outputs are written either way).
+        #[command(flatten)]
+        record: RecordArgs,
+    },
+    /// Open the interactive debugger: the Rerun viewer with a control panel, on a scenario
+    /// (runs it, steerable) or on a saved recording (.rrd, for review).
+    View {
+        /// Scenario file (TOML) or recording (.rrd).
+        target: PathBuf,
+        /// Also record to this .rrd file.
+        #[arg(long, value_name = "FILE.rrd")]
+        save: Option<PathBuf>,
+        /// Folder of cached preparations (default: out/preparations).
+        #[arg(long)]
+        prep_cache: Option<PathBuf>,
+        /// Worker threads of the simulation (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write a PNG of the window after --screenshot-after seconds, then close.
+        #[arg(long, value_name = "FILE.png")]
+        screenshot: Option<PathBuf>,
+        /// Seconds after opening for --screenshot.
+        #[arg(long, default_value_t = 20.0)]
+        screenshot_after: f64,
     },
     /// Run a sweep of biaxial tests (all cores, one folder per run), then fit Mohr circles,
     /// friction angle and cohesion (`fits.json`, PNG figures).
@@ -89,6 +114,16 @@ pub enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Studies: `accuracy` (error against time step and run time for scenes with analytic
+    /// answers) or `stability` (the limit of a contact oscillation against its bound).
+    Study {
+        /// Which study.
+        #[arg(value_enum)]
+        which: StudyKind,
+        /// Output folder (tables, JSON, PNG figures).
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+    },
     /// Time the step on a jammed packing; prints ns per particle-step.
     Bench {
         /// Particle counts (comma separated).
@@ -103,27 +138,77 @@ pub enum Command {
         /// Contact laws (comma separated).
         #[arg(long, value_delimiter = ',', default_value = "luding-friction")]
         law: Vec<BenchLaw>,
+        /// Also time each case recording a frame every STEPS steps to a scratch .rrd, and print
+        /// the cost of recording.
+        #[arg(long, value_name = "STEPS")]
+        record_every: Option<u64>,
     },
+}
+
+/// The studies of `dem study`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum StudyKind {
+    /// Error against time step and run time.
+    Accuracy,
+    /// Stability limits.
+    Stability,
+}
+
+/// Where and how to record a run to Rerun (the same flags as `rerun::clap::RerunArgs`, but
+/// nothing is recorded unless one of `--save`, `--spawn`, `--connect` is given).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RecordArgs {
+    /// Record to this .rrd file (headless). Open it with `rerun FILE` or `dem view FILE`.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub save: Option<PathBuf>,
+    /// Stream to a new Rerun viewer process (`rerun` on PATH: `pip install rerun-sdk==0.36.3`).
+    #[arg(long)]
+    pub spawn: bool,
+    /// Stream to a running viewer (default URL rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect: Option<String>,
+    /// Steps between frames (overrides `[recording] every_steps` / `every_time`).
+    #[arg(long, value_name = "STEPS")]
+    pub record_every: Option<u64>,
+    /// Simulated seconds between frames (overrides the scenario's setting).
+    #[arg(long, value_name = "SECONDS", conflicts_with = "record_every")]
+    pub record_dt: Option<f64>,
+    /// The field the disks are coloured by (overrides `[recording] colour`).
+    #[arg(long, value_enum)]
+    pub colour: Option<crate::scenario::ColourField>,
+}
+
+impl RecordArgs {
+    /// True when a recording is asked for.
+    pub fn wanted(&self) -> bool {
+        self.save.is_some() || self.spawn || self.connect.is_some()
+    }
 }
 
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli) {
+    let code = match run(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(1)
         }
+    };
+    if std::env::var_os("DEM_STATS").is_some() {
+        #[cfg(feature = "recording")]
+        eprintln!(
+            "stats: recorder threads started {}, snapshots built {}",
+            crate::record::logger_threads_started(),
+            crate::record::snapshots_built()
+        );
     }
+    code
 }
 
 /// Runs a parsed command line: the table of contents of the program.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    let command = cli.command.unwrap_or_else(|| {
-        eprintln!("no command given: running the default scenario, as `dem run {DEFAULT_SCENARIO} --out out/biaxial` (see `dem --help`)");
-        Command::Run { scenario: DEFAULT_SCENARIO.into(), out: "out/biaxial".into(), threads: None, resume: None, prep_cache: None }
-    });
+    let command = cli.command.unwrap_or_else(default_command);
     match command {
         Command::Check { scenario } if is_sweep(&scenario) => {
             let sweep = crate::sweep::load(&scenario)?;
@@ -157,23 +242,53 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             threads,
             resume,
             prep_cache,
+            record,
         } => {
             let scenario = match Scenario::load(&scenario) {
                 Ok(s) => s,
                 Err(e) => return Ok(bad_input(&e)),
             };
+            if let Some(dt) = record.record_dt {
+                anyhow::ensure!(
+                    dt > 0.0 && dt.is_finite(),
+                    "--record-dt {dt}: give the simulated seconds between frames, > 0"
+                );
+            }
+            anyhow::ensure!(
+                record.record_every != Some(0),
+                "--record-every 0: give the steps between frames, at least 1"
+            );
             let pool = thread_pool(threads)?;
-            if scenario.spec.biaxial.is_some() {
+            let mut recorder = recorder::start(&record, &scenario)?;
+            let code = if scenario.spec.biaxial.is_some() {
                 let cache = prep_cache.unwrap_or_else(|| biaxial::default_cache(&out));
-                pool.install(|| run_biaxial(&scenario, &out, &cache, resume.as_deref()))
+                pool.install(|| {
+                    run_biaxial(&scenario, &out, &cache, resume.as_deref(), recorder.watch())
+                })
             } else {
                 anyhow::ensure!(
                     resume.is_none() && prep_cache.is_none(),
                     "--resume and --prep-cache apply to [biaxial] scenarios only"
                 );
-                pool.install(|| run_headless(&scenario, &out))
-            }
+                pool.install(|| run_headless(&scenario, &out, recorder.watch()))
+            };
+            recorder.finish(&record)?;
+            code
         }
+        Command::View {
+            target,
+            save,
+            prep_cache,
+            threads,
+            screenshot,
+            screenshot_after,
+        } => view(
+            &target,
+            save,
+            prep_cache,
+            threads,
+            screenshot.map(|p| (p, screenshot_after)),
+        ),
         Command::Sweep {
             sweep,
             out,
@@ -218,17 +333,80 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        Command::Study { which, out } => {
+            match which {
+                StudyKind::Accuracy => {
+                    let table = crate::study::run_accuracy(&out)?;
+                    print!("{table}");
+                    eprintln!(
+                        "wrote {0}/accuracy.md, accuracy.json, accuracy.png, work_precision.png",
+                        out.display()
+                    );
+                }
+                StudyKind::Stability => {
+                    let table = crate::study::run_stability(&out)?;
+                    print!("{table}");
+                    eprintln!("wrote {}/stability.md", out.display());
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Bench {
             n,
             threads,
             steps,
             law,
+            record_every,
         } => {
-            run_bench(&n, &threads, steps, &law)?;
+            run_bench(&n, &threads, steps, &law, record_every)?;
             Ok(ExitCode::SUCCESS)
         }
     }
 }
+
+/// Without a command: the debugger on the default scenario when a window can open, else the
+/// same scenario recorded headless to an .rrd (and how to open it).
+fn default_command() -> Command {
+    #[cfg(feature = "viewer")]
+    if crate::ui::has_display() {
+        eprintln!("no command given: opening the debugger on {DEFAULT_SCENARIO} (`dem view {DEFAULT_SCENARIO}`; see `dem --help`)");
+        return Command::View {
+            target: DEFAULT_SCENARIO.into(),
+            save: None,
+            prep_cache: None,
+            threads: None,
+            screenshot: None,
+            screenshot_after: 20.0,
+        };
+    }
+    let rrd = PathBuf::from(DEFAULT_RECORDING);
+    if cfg!(feature = "viewer") {
+        eprintln!(
+            "no display: recording {DEFAULT_SCENARIO} headless to {} instead of opening a window",
+            rrd.display()
+        );
+    } else {
+        eprintln!(
+            "this dem has no viewer built in: recording {DEFAULT_SCENARIO} headless to {}",
+            rrd.display()
+        );
+    }
+    eprintln!("  open it afterwards with `dem view {0}` on a machine with a display, or `rerun {0}` (pip install rerun-sdk==0.36.3)", rrd.display());
+    Command::Run {
+        scenario: DEFAULT_SCENARIO.into(),
+        out: "out/biaxial".into(),
+        threads: None,
+        resume: None,
+        prep_cache: None,
+        record: RecordArgs {
+            save: cfg!(feature = "recording").then_some(rrd),
+            ..RecordArgs::default()
+        },
+    }
+}
+
+/// Where the main command records when there is no display.
+pub const DEFAULT_RECORDING: &str = "out/biaxial/biaxial.rrd";
 
 /// A sweep file has a top-level `base` key.
 fn is_sweep(path: &Path) -> bool {
@@ -384,6 +562,58 @@ pub fn check_report(s: &Scenario) -> String {
     r
 }
 
+fn view(
+    target: &Path,
+    save: Option<PathBuf>,
+    prep_cache: Option<PathBuf>,
+    threads: Option<usize>,
+    screenshot: Option<(PathBuf, f64)>,
+) -> anyhow::Result<ExitCode> {
+    #[cfg(not(feature = "viewer"))]
+    {
+        let _ = (target, save, prep_cache, threads, screenshot);
+        anyhow::bail!("this `dem` was built without the viewer: rebuild with default features (`cargo build --release`), or record with `dem run SCENARIO --save FILE.rrd` and open it in `rerun`")
+    }
+    #[cfg(feature = "viewer")]
+    {
+        use crate::ui::{self, Screenshot, Source};
+        anyhow::ensure!(
+            ui::has_display(),
+            "no display to open a window on (DISPLAY and WAYLAND_DISPLAY are unset)\n  fix: record headless with `dem run {} --save out/run.rrd`, then open the file where there is a display",
+            target.display()
+        );
+        let is_rrd = target.extension().is_some_and(|e| e == "rrd");
+        let source = if is_rrd {
+            anyhow::ensure!(
+                save.is_none() && prep_cache.is_none(),
+                "--save and --prep-cache apply to scenarios, not to a recording"
+            );
+            Source::Recording(target.to_owned())
+        } else {
+            let scenario = match Scenario::load(target) {
+                Ok(s) => s,
+                Err(e) => return Ok(bad_input(&e)),
+            };
+            Source::Scenario {
+                scenario: Box::new(scenario),
+                cache: prep_cache.unwrap_or_else(|| PathBuf::from("out/preparations")),
+                save,
+            }
+        };
+        if let Some(t) = threads {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build_global()
+                .ok();
+        }
+        ui::view(
+            source,
+            screenshot.map(|(path, after)| Screenshot { path, after }),
+        )?;
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
 /// Why a run ended.
 enum End {
     Done,
@@ -391,7 +621,7 @@ enum End {
     BlewUp(Diagnosis),
 }
 
-fn run_headless(s: &Scenario, out: &Path) -> anyhow::Result<ExitCode> {
+fn run_headless(s: &Scenario, out: &Path, watch: &mut dyn Monitor) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create the output folder {}", out.display()))?;
     if s.dt_auto {
@@ -413,10 +643,28 @@ fn run_headless(s: &Scenario, out: &Path) -> anyhow::Result<ExitCode> {
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  eta {eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let context = monitor::Context {
+        phase: monitor::Phase::Run,
+        reference: None,
+    };
+    watch.event(
+        &world,
+        monitor::Level::Info,
+        &format!("run: {} steps of {:e} s", s.steps, s.dt),
+    );
+    watch.frame(&world, &context);
+    let mut warned = false;
     let end = loop {
         match world.check_health(ENERGY_TOLERANCE) {
             Ok(e) => series.row(&world, &e).context("cannot write series.csv")?,
             Err(d) => break End::BlewUp(d),
+        }
+        if !warned {
+            if let Some(w) = crate::diagnostics::multi_contact_warning(&world, s.dt_critical) {
+                bar.suspend(|| eprintln!("warning: {w}"));
+                watch.event(&world, monitor::Level::Warning, &w);
+                warned = true;
+            }
         }
         if world.step >= s.steps {
             break End::Done;
@@ -425,12 +673,18 @@ fn run_headless(s: &Scenario, out: &Path) -> anyhow::Result<ExitCode> {
             break End::Interrupted;
         }
         let chunk = s.output_every.min(s.steps - world.step);
-        if let Err(d) = world.run(chunk) {
+        if let Err(d) = monitor::run(&mut world, chunk, watch, &context) {
             break End::BlewUp(d);
         }
         bar.set_position(world.step);
     };
     bar.finish_and_clear();
+    watch.frame(&world, &context);
+    match &end {
+        End::Done => watch.event(&world, monitor::Level::Info, "run: done"),
+        End::Interrupted => watch.event(&world, monitor::Level::Warning, "interrupted (Ctrl-C)"),
+        End::BlewUp(d) => watch.event(&world, monitor::Level::Error, &format!("blew up: {d}")),
+    }
     let final_path = out.join("final.csv");
     output::write_final(&final_path, &world)
         .with_context(|| format!("cannot write {}", final_path.display()))?;
@@ -477,6 +731,7 @@ fn run_biaxial(
     out: &Path,
     cache: &Path,
     resume: Option<&Path>,
+    watch: &mut dyn Monitor,
 ) -> anyhow::Result<ExitCode> {
     let stop = install_ctrlc();
     eprintln!(
@@ -484,7 +739,7 @@ fn run_biaxial(
         cache.display(),
         biaxial::preparation_key(s)
     );
-    match biaxial::run(s, out, cache, resume, &stop, true)? {
+    match biaxial::run_watched(s, out, cache, resume, &stop, true, watch)? {
         biaxial::End::Done(summary) => {
             eprintln!(
                 "done: peak σzz − σxx = {:.4} N/m at ε_zz = −{:.4}; wrote {}/series.csv, summary.json, final.csv, restart.json",
@@ -506,10 +761,27 @@ fn run_biaxial(
     }
 }
 
-fn run_bench(ns: &[usize], threads: &[usize], steps: u64, laws: &[BenchLaw]) -> anyhow::Result<()> {
+fn run_bench(
+    ns: &[usize],
+    threads: &[usize],
+    steps: u64,
+    laws: &[BenchLaw],
+    record_every: Option<u64>,
+) -> anyhow::Result<()> {
     println!(
-        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>10} {:>8}",
-        "law", "N", "threads", "steps", "ns/(p·step)", "contacts/p", "rebuilds"
+        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>10} {:>8}{}",
+        "law",
+        "N",
+        "threads",
+        "steps",
+        "ns/(p·step)",
+        "contacts/p",
+        "rebuilds",
+        if record_every.is_some() {
+            "  recording: ns/(p·step)  cost  frames (dropped)"
+        } else {
+            ""
+        }
     );
     for &law in laws {
         for &n in ns {
@@ -521,8 +793,21 @@ fn run_bench(ns: &[usize], threads: &[usize], steps: u64, laws: &[BenchLaw]) -> 
                     let mut world = bench::bench_world(n, law);
                     bench::time_steps(&mut world, steps)
                 });
+                let recorded = match record_every {
+                    Some(k) => {
+                        let (t, frames) = pool.install(|| bench_recording(n, law, steps, k))?;
+                        format!(
+                            "  {:>12.1} {:>+6.1} %  {} ({})",
+                            t.ns_per_particle_step,
+                            100.0 * (t.ns_per_particle_step / timing.ns_per_particle_step - 1.0),
+                            frames.0,
+                            frames.1
+                        )
+                    }
+                    None => String::new(),
+                };
                 println!(
-                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>10.2} {:>8}",
+                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>10.2} {:>8}{recorded}",
                     format!("{law:?}"),
                     timing.particles,
                     timing.threads,
@@ -535,4 +820,138 @@ fn run_bench(ns: &[usize], threads: &[usize], steps: u64, laws: &[BenchLaw]) -> 
         }
     }
     Ok(())
+}
+
+/// Times the bench scene recorded every `k` steps to a scratch .rrd: (timing, (sent, dropped)).
+fn bench_recording(
+    n: usize,
+    law: BenchLaw,
+    steps: u64,
+    k: u64,
+) -> anyhow::Result<(bench::Timing, (u64, u64))> {
+    #[cfg(feature = "recording")]
+    {
+        use crate::monitor::{Cadence, Display};
+        use crate::record::{Options, Recorder, Sink};
+        let mut world = bench::bench_world(n, law);
+        let path = std::env::temp_dir().join(format!("dem-bench-{}-{n}.rrd", std::process::id()));
+        let options = Options {
+            sinks: vec![Sink::Save(path.clone())],
+            cadence: Cadence::Steps(k),
+            display: Display {
+                colour: crate::scenario::ColourField::NonAffine,
+                contacts: true,
+                contact_force_min: 0.0,
+                strain_radius: 3.0,
+            },
+            queue: 4,
+        };
+        let mut rec = Recorder::start_named(&options, "bench", "`dem bench` scene", &world)?;
+        let t = bench::time_steps_watched(&mut world, steps, &mut rec);
+        let report = rec.finish()?;
+        let _ = std::fs::remove_file(&path);
+        Ok((t, (report.frames_sent, report.frames_dropped)))
+    }
+    #[cfg(not(feature = "recording"))]
+    {
+        let _ = (n, law, steps, k);
+        anyhow::bail!("this `dem` was built without recording (default features include it)")
+    }
+}
+
+/// The recorder of a `dem run`, when one is asked for (and built in).
+mod recorder {
+    use super::RecordArgs;
+    use crate::monitor::{Monitor, Unwatched};
+    use crate::scenario::Scenario;
+
+    /// A recording in progress, or none.
+    pub struct Maybe {
+        #[cfg(feature = "recording")]
+        inner: Option<crate::record::Recorder>,
+        unwatched: Unwatched,
+    }
+
+    impl Maybe {
+        /// The monitor the run loops see.
+        pub fn watch(&mut self) -> &mut dyn Monitor {
+            #[cfg(feature = "recording")]
+            if let Some(r) = self.inner.as_mut() {
+                return r;
+            }
+            &mut self.unwatched
+        }
+
+        /// Flushes the recording and says where it is.
+        pub fn finish(self, args: &RecordArgs) -> anyhow::Result<()> {
+            #[cfg(feature = "recording")]
+            if let Some(r) = self.inner {
+                let report = r.finish()?;
+                let to = match &args.save {
+                    Some(p) => format!("{} (open it with `rerun {}`)", p.display(), p.display()),
+                    None => "the viewer".into(),
+                };
+                eprintln!(
+                    "recorded {} frames to {to}{}",
+                    report.frames_sent,
+                    if report.frames_dropped > 0 {
+                        format!("; {} frames dropped because the recorder fell behind (record less often with --record-every)", report.frames_dropped)
+                    } else {
+                        String::new()
+                    }
+                );
+            }
+            let _ = args;
+            Ok(())
+        }
+    }
+
+    /// Starts the recorder `args` ask for.
+    pub fn start(args: &RecordArgs, s: &Scenario) -> anyhow::Result<Maybe> {
+        if !args.wanted() {
+            return Ok(Maybe {
+                #[cfg(feature = "recording")]
+                inner: None,
+                unwatched: Unwatched,
+            });
+        }
+        #[cfg(not(feature = "recording"))]
+        {
+            let _ = s;
+            anyhow::bail!("this `dem` was built without recording: rebuild with `cargo build --release --features recording` (on by default)")
+        }
+        #[cfg(feature = "recording")]
+        {
+            use crate::monitor::Cadence;
+            use crate::record::{Options, Recorder, Sink};
+            let mut sinks = Vec::new();
+            if let Some(p) = &args.save {
+                if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(dir)?;
+                }
+                sinks.push(Sink::Save(p.clone()));
+            }
+            if args.spawn {
+                sinks.push(Sink::Spawn);
+            }
+            if let Some(url) = &args.connect {
+                sinks.push(Sink::Connect(url.clone()));
+            }
+            let mut options = Options::from_scenario(s, sinks);
+            if let Some(k) = args.record_every {
+                options.cadence = Cadence::Steps(k);
+            }
+            if let Some(t) = args.record_dt {
+                options.cadence = Cadence::Time(t);
+            }
+            if let Some(c) = args.colour {
+                options.display.colour = c;
+            }
+            let world = s.world();
+            Ok(Maybe {
+                inner: Some(Recorder::start(&options, s, &world)?),
+                unwatched: Unwatched,
+            })
+        }
+    }
 }

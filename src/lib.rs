@@ -39,12 +39,16 @@ pub mod paper;
 pub mod particles;
 pub mod plots;
 pub mod prepare;
+#[cfg(feature = "recording")]
+pub mod record;
 pub mod restart;
 pub mod scenario;
 pub mod session;
 pub mod study;
 pub mod sweep;
 pub mod timestep;
+#[cfg(feature = "viewer")]
+pub mod ui;
 pub mod walls;
 pub mod world;
 

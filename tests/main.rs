@@ -13,6 +13,8 @@ mod fields;
 mod friction;
 mod luding_law;
 mod neighbour_search;
+#[cfg(feature = "recording")]
+mod recording;
 mod restart;
 mod session;
 mod studies;

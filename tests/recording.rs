@@ -1,0 +1,375 @@
+//! Rerun recordings: written headless, read back, flushed on Ctrl-C, readable after a kill,
+//! and absent (no thread, no snapshot) when not asked for.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use dem::record::{read_rrd, RrdSummary};
+
+fn dem() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dem"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dem-rec-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The number in "recorded N frames" of a run's stderr.
+fn frames_recorded(err: &str) -> usize {
+    let tail = err
+        .split("recorded ")
+        .nth(1)
+        .expect("the run reports its frames");
+    tail.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+fn temporal(r: &RrdSummary, entity: &str, component: &str) -> usize {
+    r.component(entity, component)
+        .unwrap_or_else(|| panic!("{entity} {component} is recorded: {:#?}", r.entities.keys()))
+        .temporal
+}
+
+/// A cohesive, frictional packing of 300 disks settling in a closed box (a plain run).
+const BOX: &str = r#"
+title = "300 cohesive disks settling in a box"
+[simulation]
+dt = 2e-7
+duration = 4e-3
+output_interval = 1e-3
+gravity = [0.0, -9.81]
+[contact]
+law = "luding"
+k1 = 5e4
+k2 = 1e5
+kc = 5e4
+gamma_n = 0.1
+mu = 0.5
+kt = 2e4
+[particles]
+density = 3.0
+[particles.generate]
+count = 300
+radius = [0.5e-3, 1.5e-3]
+seed = 5
+region = [0.0, 0.0, 0.05, 0.05]
+speed = 0.5
+[[walls]]
+name = "left"
+point = [0.0, 0.0]
+normal = [1.0, 0.0]
+[[walls]]
+name = "bottom"
+point = [0.0, 0.0]
+normal = [0.0, 1.0]
+[[walls]]
+name = "right"
+point = [0.05, 0.0]
+normal = [-1.0, 0.0]
+[[walls]]
+name = "top"
+point = [0.0, 0.05]
+normal = [0.0, -1.0]
+"#;
+
+fn box_scenario(dir: &Path, duration: &str) -> PathBuf {
+    let path = dir.join("box.toml");
+    std::fs::write(
+        &path,
+        BOX.replace("duration = 4e-3", &format!("duration = {duration}")),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn a_headless_recording_holds_every_entity_with_one_batch_per_frame() {
+    let dir = scratch("plain");
+    let path = box_scenario(&dir, "4e-3");
+    let rrd = dir.join("run.rrd");
+    let out = dem()
+        .args(["run"])
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--save")
+        .arg(&rrd)
+        .args(["--record-every", "1000", "--colour", "shear-strain"])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    // 20 000 steps: frames at 0, 1000, …, 20 000.
+    let frames = 21;
+    assert_eq!(frames_recorded(&err), frames, "{err}");
+    assert!(
+        dir.join("out/series.csv").exists(),
+        "the CSV is written too"
+    );
+    let r = read_rrd(&rrd).unwrap();
+    assert!(!r.truncated);
+    assert!(
+        r.has_blueprint,
+        "the default layout comes with the recording"
+    );
+    assert!(r.timelines.contains(&"step".into()) && r.timelines.contains(&"sim_time".into()));
+    let positions = r
+        .component("world/particles", "Points2D:positions")
+        .unwrap();
+    assert_eq!(positions.temporal, frames);
+    assert_eq!(
+        (positions.min_instances, positions.max_instances),
+        (300, 300),
+        "one batch of all disks"
+    );
+    let radii = r.component("world/particles", "Points2D:radii").unwrap();
+    assert_eq!(
+        (radii.static_, radii.temporal, radii.max_instances),
+        (1, 0, 300),
+        "radii logged once"
+    );
+    assert_eq!(temporal(&r, "world/particles", "Points2D:colors"), frames);
+    assert_eq!(
+        temporal(&r, "world/contacts/compressive", "LineStrips2D:strips"),
+        frames
+    );
+    // At the series.csv rows (every 5000 steps) the frame shows every touching pair.
+    let csv = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let (step_col, contacts_col) = (
+        header.iter().position(|h| *h == "step").unwrap(),
+        header.iter().position(|h| *h == "contacts").unwrap(),
+    );
+    let compressive = &r.component("world/contacts/compressive", "LineStrips2D:strips").unwrap().by_step;
+    let tensile = &r.component("world/contacts/tensile", "LineStrips2D:strips").unwrap().by_step;
+    let mut compared = 0;
+    for line in csv.lines().skip(1) {
+        let v: Vec<&str> = line.split(',').collect();
+        let step: i64 = v[step_col].parse().unwrap();
+        let contacts: usize = v[contacts_col].parse().unwrap();
+        if let (Some(c), Some(t)) = (compressive.get(&step), tensile.get(&step)) {
+            assert_eq!(c + t, contacts, "step {step}: strips drawn = touching pairs");
+            compared += 1;
+        }
+    }
+    assert!(compared >= 4, "frames at the CSV rows: {compared}");
+    assert!(compressive.values().any(|&n| n > 0), "contacts are drawn");
+    assert_eq!(
+        temporal(&r, "world/contacts/tensile", "LineStrips2D:strips"),
+        frames
+    );
+    assert_eq!(
+        temporal(&r, "world/contacts/sliding", "Points2D:positions"),
+        frames
+    );
+    let walls = r.component("world/walls", "LineStrips2D:strips").unwrap();
+    assert_eq!((walls.temporal, walls.max_instances), (frames, 4));
+    assert_eq!(
+        temporal(&r, "world/walls/forces", "Arrows2D:vectors"),
+        frames
+    );
+    for plot in [
+        "plots/energy/kinetic",
+        "plots/contacts/coordination",
+        "plots/recorder/dropped",
+    ] {
+        assert_eq!(temporal(&r, plot, "Scalars:scalars"), frames, "{plot}");
+    }
+    assert_eq!(
+        r.component("scenario", "TextDocument:text")
+            .unwrap()
+            .static_,
+        1
+    );
+    assert!(
+        r.log.iter().any(|l| l.starts_with("run:")) && r.log.iter().any(|l| l == "run: done"),
+        "{:?}",
+        r.log
+    );
+}
+
+#[test]
+fn a_biaxial_recording_shows_preparation_loading_and_the_curves_against_strain() {
+    let dir = scratch("biaxial");
+    let rrd = dir.join("biaxial.rrd");
+    let out = dem()
+        .args(["run", "tests/data/small-biaxial-fast.toml", "--out"])
+        .arg(dir.join("out"))
+        .arg("--prep-cache")
+        .arg(dir.join("prep"))
+        .arg("--save")
+        .arg(&rrd)
+        .args(["--record-every", "2000"])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    let r = read_rrd(&rrd).unwrap();
+    let frames = frames_recorded(&err);
+    assert_eq!(
+        temporal(&r, "world/particles", "Points2D:positions"),
+        frames
+    );
+    // Loading: 50 000 steps at 2000 per frame, plus its first frame.
+    let loading = temporal(&r, "plots/strain/volumetric", "Scalars:scalars");
+    assert_eq!(loading, 26, "loading frames");
+    assert!(
+        frames > loading,
+        "the preparation is recorded too ({frames} frames in all)"
+    );
+    for s in ["sigma_xx_wall", "sigma_zz_wall", "sigma_xx", "sigma_zz"] {
+        assert_eq!(
+            temporal(&r, &format!("plots/stress/{s}"), "Scalars:scalars"),
+            frames,
+            "{s}"
+        );
+    }
+    assert_eq!(
+        temporal(&r, "plots/strain/axial", "Scalars:scalars"),
+        loading
+    );
+    for curve in ["curves/stress/curve", "curves/volume/curve"] {
+        let c = r.component(curve, "LineStrips2D:strips").unwrap();
+        assert_eq!(c.temporal, loading, "{curve}");
+    }
+    let log = r.log.join("\n");
+    for needle in [
+        "preparation: frictionless",
+        "preparation: relaxed",
+        "loading: μ = 0.5",
+        "loading: done",
+    ] {
+        assert!(log.contains(needle), "the log says `{needle}`:\n{log}");
+    }
+}
+
+#[test]
+fn without_a_recording_no_recorder_thread_runs_and_no_snapshot_is_built() {
+    let dir = scratch("none");
+    let path = box_scenario(&dir, "1e-3");
+    let stats = |extra: &[&str]| {
+        let out = dem()
+            .arg("run")
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .args(extra)
+            .env("DEM_STATS", "1")
+            .output()
+            .unwrap();
+        let err = stderr(&out);
+        assert!(out.status.success(), "{err}");
+        let line = err.lines().find(|l| l.starts_with("stats:")).expect("DEM_STATS prints the counters").to_owned();
+        let n: Vec<u64> = line.split(|c: char| !c.is_ascii_digit()).filter_map(|w| w.parse().ok()).collect();
+        (n[0], n[1])
+    };
+    assert_eq!(stats(&[]), (0, 0), "no recorder thread, no snapshot without a recording");
+    let rrd = dir.join("r.rrd").display().to_string();
+    assert_eq!(
+        stats(&["--save", &rrd, "--record-every", "1000"]),
+        (1, 6),
+        "one recorder thread; frames at 0, 1000, …, 5000"
+    );
+}
+
+/// Starts a long recorded run and waits until the recording has data on disk.
+fn long_recorded_run(dir: &Path) -> (std::process::Child, PathBuf) {
+    let path = box_scenario(dir, "10.0");
+    let rrd = dir.join("long.rrd");
+    let child = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--save")
+        .arg(&rrd)
+        .args(["--record-every", "200"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    for _ in 0..400 {
+        if std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0) > 200_000 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(25));
+    }
+    (child, rrd)
+}
+
+#[test]
+fn ctrl_c_flushes_a_complete_recording() {
+    let dir = scratch("ctrlc");
+    let (child, rrd) = long_recorded_run(&dir);
+    let status = Command::new("kill")
+        .arg("-INT")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    let r = read_rrd(&rrd).unwrap();
+    assert!(!r.truncated, "the recording ends cleanly");
+    assert_eq!(
+        temporal(&r, "world/particles", "Points2D:positions"),
+        frames_recorded(&err),
+        "every frame sent is in the file"
+    );
+    assert!(
+        r.log.iter().any(|l| l.starts_with("interrupted")),
+        "{:?}",
+        r.log
+    );
+}
+
+#[test]
+fn a_killed_run_leaves_a_recording_that_still_opens() {
+    let dir = scratch("kill");
+    let (mut child, rrd) = long_recorded_run(&dir);
+    child.kill().unwrap(); // SIGKILL: no handler runs
+    child.wait().unwrap();
+    let r = read_rrd(&rrd).unwrap();
+    assert!(r.messages > 10, "{} messages", r.messages);
+    assert!(
+        temporal(&r, "world/particles", "Points2D:positions") >= 1,
+        "frames up to the kill are readable"
+    );
+}
+
+#[test]
+fn a_logger_that_falls_behind_drops_frames_and_says_so() {
+    // A frame every step: the logger cannot keep up with 300 disks at 2e-7 s a step, so frames
+    // are dropped; the simulation is never slowed and the file holds exactly the frames sent.
+    let dir = scratch("drop");
+    let path = box_scenario(&dir, "2e-3");
+    let rrd = dir.join("drop.rrd");
+    let out = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--save")
+        .arg(&rrd)
+        .args(["--record-every", "1"])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("frames dropped because the recorder fell behind"),
+        "{err}"
+    );
+    let sent = frames_recorded(&err);
+    let before = err.split(" frames dropped").next().unwrap();
+    let dropped: usize = before.split_whitespace().last().unwrap().parse().unwrap();
+    assert_eq!(sent + dropped, 10_001, "every step was offered once");
+    let r = read_rrd(&rrd).unwrap();
+    assert_eq!(temporal(&r, "world/particles", "Points2D:positions"), sent);
+}
