@@ -363,7 +363,11 @@ pub fn run_watched(
     watch.frame(&w, &context);
     match &end {
         End::Done(_) => watch.event(&w, Level::Info, "loading: done"),
-        End::Interrupted => watch.event(&w, Level::Warning, "interrupted (Ctrl-C): restart.json resumes the loading"),
+        End::Interrupted => watch.event(
+            &w,
+            Level::Warning,
+            "interrupted (Ctrl-C): restart.json resumes the loading",
+        ),
         End::BlewUp(d) => watch.event(&w, Level::Error, &format!("blew up: {d}")),
     }
     bar.finish_and_clear();

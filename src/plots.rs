@@ -317,12 +317,24 @@ pub fn loglog(
 ) -> anyhow::Result<()> {
     let root = canvas(path)?;
     let finite = |v: f64| v.is_finite() && v > 0.0;
-    let xs: Vec<f64> = curves.iter().flat_map(|c| c.1.iter().map(|p| p.0)).filter(|v| finite(*v)).collect();
-    let ys: Vec<f64> = curves.iter().flat_map(|c| c.1.iter().map(|p| p.1)).filter(|v| finite(*v)).collect();
+    let xs: Vec<f64> = curves
+        .iter()
+        .flat_map(|c| c.1.iter().map(|p| p.0))
+        .filter(|v| finite(*v))
+        .collect();
+    let ys: Vec<f64> = curves
+        .iter()
+        .flat_map(|c| c.1.iter().map(|p| p.1))
+        .filter(|v| finite(*v))
+        .collect();
     let span = |v: &[f64]| {
         let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = v.iter().cloned().fold(0.0, f64::max);
-        if lo.is_finite() && hi > lo { (lo / 1.5)..(hi * 1.5) } else { 1e-3..1.0 }
+        if lo.is_finite() && hi > lo {
+            (lo / 1.5)..(hi * 1.5)
+        } else {
+            1e-3..1.0
+        }
     };
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 26))
@@ -340,11 +352,17 @@ pub fn loglog(
         .draw()?;
     for (i, (name, pts)) in curves.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
-        let pts: Vec<(f64, f64)> = pts.iter().copied().filter(|p| finite(p.0) && finite(p.1)).collect();
+        let pts: Vec<(f64, f64)> = pts
+            .iter()
+            .copied()
+            .filter(|p| finite(p.0) && finite(p.1))
+            .collect();
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
             .label(name.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
     }
     chart

@@ -74,7 +74,10 @@ pub fn compress_box(
         watch.event(
             world,
             Level::Info,
-            &format!("preparation: area fraction {} reached, walls now held at p = {} N/m", c.switch_fraction, c.pressure),
+            &format!(
+                "preparation: area fraction {} reached, walls now held at p = {} N/m",
+                c.switch_fraction, c.pressure
+            ),
         );
     }
     // Stage 2: the pressure takes over, the damping sets a gentle closing speed.

@@ -198,7 +198,8 @@ impl Session {
                 if !(kc >= 0.0 && kc.is_finite()) {
                     return Err(format!("kc = {kc}: give kc ≥ 0 N/m"));
                 }
-                w.law.normal = NormalModel::Luding(LudingNormal::new(n.k1, n.k2, kc, n.gamma, n.phi_f));
+                w.law.normal =
+                    NormalModel::Luding(LudingNormal::new(n.k1, n.k2, kc, n.gamma, n.phi_f));
                 watch.parameter(w, "kc", kc);
             }
             Command::Friction { mu_s, mu_d } => {
@@ -217,17 +218,17 @@ impl Session {
                         }
                     }
                 } else {
-                    let base = w
-                        .law
-                        .friction
-                        .or(self.scenario.law.friction)
-                        .unwrap_or(CoulombFriction {
-                            kt: 0.2 * w.law.normal.stiffest(),
-                            gamma_t: 0.0,
-                            mu_s,
-                            mu_d,
-                            load: FrictionLoad::NetPlusAdhesion,
-                        });
+                    let base =
+                        w.law
+                            .friction
+                            .or(self.scenario.law.friction)
+                            .unwrap_or(CoulombFriction {
+                                kt: 0.2 * w.law.normal.stiffest(),
+                                gamma_t: 0.0,
+                                mu_s,
+                                mu_d,
+                                load: FrictionLoad::NetPlusAdhesion,
+                            });
                     w.law.friction = Some(CoulombFriction { mu_s, mu_d, ..base });
                 }
                 watch.parameter(w, "mu_s", mu_s);
@@ -276,7 +277,8 @@ impl Session {
                     self.announce(watch);
                     return Ok(());
                 };
-                let prepared = biaxial::prepared(&self.scenario, &self.cache).map_err(|e| format!("{e:#}"))?;
+                let prepared =
+                    biaxial::prepared(&self.scenario, &self.cache).map_err(|e| format!("{e:#}"))?;
                 // The loading restarts with the parameters as they are now.
                 let mut scenario = self.scenario.clone();
                 scenario.law = self.world.law;
@@ -297,17 +299,30 @@ impl Session {
                 self.announce(watch);
             }
             Command::Restart(ref path) => {
-                let (world, extra) = crate::restart::load_with(path).map_err(|e| format!("{e:#}"))?;
+                let (world, extra) =
+                    crate::restart::load_with(path).map_err(|e| format!("{e:#}"))?;
                 let loading = match extra {
-                    Some(v) => Some(serde_json::from_value::<Loading>(v).map_err(|e| format!("{}: {e}", path.display()))?),
+                    Some(v) => Some(
+                        serde_json::from_value::<Loading>(v)
+                            .map_err(|e| format!("{}: {e}", path.display()))?,
+                    ),
                     None => None,
                 };
                 if world.particles.len() != self.world.particles.len() {
-                    return Err(format!("{} holds {} particles, this session {}", path.display(), world.particles.len(), self.world.particles.len()));
+                    return Err(format!(
+                        "{} holds {} particles, this session {}",
+                        path.display(),
+                        world.particles.len(),
+                        self.world.particles.len()
+                    ));
                 }
                 self.world = world;
                 self.loading = loading;
-                watch.event(&self.world, Level::Info, &format!("restarted from {}", path.display()));
+                watch.event(
+                    &self.world,
+                    Level::Info,
+                    &format!("restarted from {}", path.display()),
+                );
                 self.announce(watch);
             }
             Command::Save(ref path) => {
@@ -316,7 +331,11 @@ impl Session {
                     None => None,
                 };
                 crate::restart::save_with(w, extra, path).map_err(|e| format!("{e:#}"))?;
-                watch.event(w, Level::Info, &format!("state saved to {}", path.display()));
+                watch.event(
+                    w,
+                    Level::Info,
+                    &format!("state saved to {}", path.display()),
+                );
             }
             Command::RecordEvery(c) => {
                 watch.set_cadence(c);
@@ -331,7 +350,11 @@ impl Session {
                 watch.event(
                     w,
                     Level::Info,
-                    &format!("display: colour by {}, contacts {}", d.colour.name(), if d.contacts { "shown" } else { "hidden" }),
+                    &format!(
+                        "display: colour by {}, contacts {}",
+                        d.colour.name(),
+                        if d.contacts { "shown" } else { "hidden" }
+                    ),
                 );
             }
             Command::Quit => {}
@@ -347,7 +370,11 @@ impl Session {
             self.finished = true;
             self.paused = true;
             watch.frame(&self.world, &self.context());
-            watch.event(&self.world, Level::Info, "loading: done (paused; reset or restart to go on)");
+            watch.event(
+                &self.world,
+                Level::Info,
+                "loading: done (paused; reset or restart to go on)",
+            );
         }
         let n = if self.steps_requested > 0 {
             let n = self.steps_requested.min(max);
@@ -372,7 +399,12 @@ impl Session {
 
     /// The session's thread body: applies commands, steps, publishes the status, until `Quit`
     /// or the command channel closes.
-    pub fn run(mut self, rx: Receiver<Command>, watch: &mut dyn Monitor, status: Arc<Mutex<Status>>) {
+    pub fn run(
+        mut self,
+        rx: Receiver<Command>,
+        watch: &mut dyn Monitor,
+        status: Arc<Mutex<Status>>,
+    ) {
         let mut rate = (Instant::now(), self.world.step, self.world.time);
         let mut recent = (0.0, 0.0);
         let mut message = String::new();
@@ -394,7 +426,11 @@ impl Session {
                     break;
                 }
                 if let Err(e) = self.apply(&cmd, watch) {
-                    watch.event(&self.world, Level::Warning, &format!("{cmd:?} refused: {e}"));
+                    watch.event(
+                        &self.world,
+                        Level::Warning,
+                        &format!("{cmd:?} refused: {e}"),
+                    );
                     message = e;
                 }
             }

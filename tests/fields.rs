@@ -9,15 +9,8 @@ use dem::DVec2;
 
 /// 400 random disks in a 6 cm box (area fraction 0.38) (reference positions) and their mean diameter.
 fn packing() -> (Vec<DVec2>, f64) {
-    let (pos, radius) = random_disks(
-        400,
-        0.5e-3,
-        1.5e-3,
-        DVec2::ZERO,
-        DVec2::new(0.06, 0.06),
-        11,
-    )
-    .unwrap();
+    let (pos, radius) =
+        random_disks(400, 0.5e-3, 1.5e-3, DVec2::ZERO, DVec2::new(0.06, 0.06), 11).unwrap();
     let d = 2.0 * radius.iter().sum::<f64>() / radius.len() as f64;
     (pos, d)
 }
@@ -30,18 +23,27 @@ fn non_affine_displacement_vanishes_when_the_packing_moves_with_the_walls() {
     let mut w = s.world();
     let b0 = BoxFrame::of_walls(&w.walls).expect("the biaxial walls form a box");
     let x0 = w.particles.pos.clone();
-    for (k, travel) in [(1usize, -0.02 * (b0.right - b0.left)), (3, 0.03 * (b0.top - b0.bottom))] {
+    for (k, travel) in [
+        (1usize, -0.02 * (b0.right - b0.left)),
+        (3, 0.03 * (b0.top - b0.bottom)),
+    ] {
         w.set_wall_control(k, WallControl::Fixed);
         w.walls[k].offset += travel;
     }
     let b1 = BoxFrame::of_walls(&w.walls).unwrap();
-    assert!((b1.right - b0.right) > 0.0 && (b1.top - b0.top) < 0.0, "the walls moved");
+    assert!(
+        (b1.right - b0.right) > 0.0 && (b1.top - b0.top) < 0.0,
+        "the walls moved"
+    );
     for p in w.particles.pos.iter_mut() {
         *p = b0.affine_to(&b1, *p);
     }
     let u = fields::non_affine_displacement(&x0, &w.particles.pos, Some((b0, b1)));
     let worst = u.iter().map(|v| v.length()).fold(0.0, f64::max);
-    assert!(worst < 1e-15, "non-affine displacement {worst:e} m for an affine motion");
+    assert!(
+        worst < 1e-15,
+        "non-affine displacement {worst:e} m for an affine motion"
+    );
     // Without the box's motion subtracted, the same field is the full displacement (≈ 1 mm).
     let plain = fields::non_affine_displacement(&x0, &w.particles.pos, None);
     assert!(plain.iter().map(|v| v.length()).fold(0.0, f64::max) > 1e-4);
@@ -50,7 +52,10 @@ fn non_affine_displacement_vanishes_when_the_packing_moves_with_the_walls() {
     w.particles.pos[7] += kick;
     let u = fields::non_affine_displacement(&x0, &w.particles.pos, Some((b0, b1)));
     assert!((u[7] - kick).length() < 1e-15);
-    assert!(u.iter().enumerate().all(|(i, v)| i == 7 || v.length() < 1e-15));
+    assert!(u
+        .iter()
+        .enumerate()
+        .all(|(i, v)| i == 7 || v.length() < 1e-15));
 }
 
 #[test]
@@ -58,7 +63,10 @@ fn local_strain_of_a_simple_shear_is_the_imposed_shear() {
     let (x0, d) = packing();
     let hoods = Neighbourhoods::new(&x0, 3.0 * d);
     let gamma = 0.04;
-    let now: Vec<DVec2> = x0.iter().map(|p| *p + DVec2::new(gamma * p.y, 0.0)).collect();
+    let now: Vec<DVec2> = x0
+        .iter()
+        .map(|p| *p + DVec2::new(gamma * p.y, 0.0))
+        .collect();
     let e = fields::local_strain(&x0, &now, &hoods);
     let mut checked = 0;
     for (i, e) in e.iter().enumerate() {
@@ -67,10 +75,20 @@ fn local_strain_of_a_simple_shear_is_the_imposed_shear() {
         }
         checked += 1;
         assert!((e.xz - 0.5 * gamma).abs() < 1e-12, "ε_xz = {} at {i}", e.xz);
-        assert!(e.xx.abs() < 1e-12 && e.zz.abs() < 1e-12, "no stretch at {i}: {e:?}");
-        assert!((e.shear() - gamma).abs() < 1e-12, "γ_max = {} at {i}", e.shear());
+        assert!(
+            e.xx.abs() < 1e-12 && e.zz.abs() < 1e-12,
+            "no stretch at {i}: {e:?}"
+        );
+        assert!(
+            (e.shear() - gamma).abs() < 1e-12,
+            "γ_max = {} at {i}",
+            e.shear()
+        );
     }
-    assert!(checked > 390, "nearly every disk has a neighbourhood ({checked})");
+    assert!(
+        checked > 390,
+        "nearly every disk has a neighbourhood ({checked})"
+    );
 }
 
 #[test]
@@ -111,14 +129,21 @@ fn local_strain_finds_a_shear_band() {
         }
         let dist = (p.y - zb).abs();
         if dist + radius < h {
-            assert!((e[i].shear() - gamma).abs() < 1e-12, "in the band at z = {}", p.y);
+            assert!(
+                (e[i].shear() - gamma).abs() < 1e-12,
+                "in the band at z = {}",
+                p.y
+            );
             inside += 1;
         } else if dist > h + radius {
             assert!(e[i].shear() < 1e-12, "outside the band at z = {}", p.y);
             outside += 1;
         }
     }
-    assert!(inside > 10 && outside > 100, "{inside} inside, {outside} outside");
+    assert!(
+        inside > 10 && outside > 100,
+        "{inside} inside, {outside} outside"
+    );
 }
 
 #[test]

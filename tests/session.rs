@@ -68,37 +68,81 @@ fn every_command_changes_its_parameter_at_a_step_boundary_and_is_logged() {
 
     // Parameters: each one changed now, logged at this step, nothing stepped.
     s.apply(&Command::Cohesion(2e4), &mut log).unwrap();
-    let NormalModel::Luding(n) = s.world.law.normal else { panic!("Luding's law") };
+    let NormalModel::Luding(n) = s.world.law.normal else {
+        panic!("Luding's law")
+    };
     assert_eq!(n.kc, 2e4);
-    s.apply(&Command::Friction { mu_s: 0.4, mu_d: 0.3 }, &mut log).unwrap();
+    s.apply(
+        &Command::Friction {
+            mu_s: 0.4,
+            mu_d: 0.3,
+        },
+        &mut log,
+    )
+    .unwrap();
     let f = s.world.law.friction.unwrap();
     assert_eq!((f.mu_s, f.mu_d), (0.4, 0.3));
     let (offset, velocity) = (s.world.walls[3].offset, s.world.walls[3].velocity);
     s.apply(&Command::Period(0.04), &mut log).unwrap();
-    assert!(matches!(s.world.walls[3].control, WallControl::Cosine { period, .. } if period == 0.04));
+    assert!(
+        matches!(s.world.walls[3].control, WallControl::Cosine { period, .. } if period == 0.04)
+    );
     s.apply(&Command::Pressure(150.0), &mut log).unwrap();
-    assert!(matches!(s.world.walls[1].control, WallControl::Stress { pressure, .. } if pressure == 150.0));
-    s.apply(&Command::RecordEvery(Cadence::Steps(123)), &mut log).unwrap();
+    assert!(
+        matches!(s.world.walls[1].control, WallControl::Stress { pressure, .. } if pressure == 150.0)
+    );
+    s.apply(&Command::RecordEvery(Cadence::Steps(123)), &mut log)
+        .unwrap();
     assert_eq!(log.cadence, Some(Cadence::Steps(123)));
-    let d = Display { colour: ColourField::Spin, contacts: false, contact_force_min: 1.0, strain_radius: 2.0 };
+    let d = Display {
+        colour: ColourField::Spin,
+        contacts: false,
+        contact_force_min: 1.0,
+        strain_radius: 2.0,
+    };
     s.apply(&Command::Display(d), &mut log).unwrap();
     assert_eq!(log.display, Some(d));
     assert_eq!(s.world.step, at, "applying commands does not step");
-    let names: Vec<(u64, &str, f64)> = log.params.iter().map(|(k, n, v)| (*k, n.as_str(), *v)).collect();
+    let names: Vec<(u64, &str, f64)> = log
+        .params
+        .iter()
+        .map(|(k, n, v)| (*k, n.as_str(), *v))
+        .collect();
     assert_eq!(
         names,
-        [(at, "kc", 2e4), (at, "mu_s", 0.4), (at, "mu_d", 0.3), (at, "period", 0.04), (at, "pressure", 150.0), (at, "record_every_steps", 123.0)]
+        [
+            (at, "kc", 2e4),
+            (at, "mu_s", 0.4),
+            (at, "mu_d", 0.3),
+            (at, "period", 0.04),
+            (at, "pressure", 150.0),
+            (at, "record_every_steps", 123.0)
+        ]
     );
-    assert!(log.events.iter().any(|(k, e)| *k == at && e.contains("colour by spin")));
+    assert!(log
+        .events
+        .iter()
+        .any(|(k, e)| *k == at && e.contains("colour by spin")));
 
     // The loading rate changed without a jump: same position, speed halved (T doubled).
     s.advance(1, &mut log).unwrap();
     let (offset1, velocity1) = (s.world.walls[3].offset, s.world.walls[3].velocity);
     assert!((offset1 - offset).abs() < 2.0 * velocity.abs() * s.world.settings.dt);
-    assert!((velocity1 / velocity - 0.5).abs() < 0.01, "speed {velocity} → {velocity1}");
+    assert!(
+        (velocity1 / velocity - 0.5).abs() < 0.01,
+        "speed {velocity} → {velocity1}"
+    );
 
     // Bad values are refused and change nothing.
-    assert!(s.apply(&Command::Friction { mu_s: 0.2, mu_d: 0.3 }, &mut log).is_err());
+    assert!(s
+        .apply(
+            &Command::Friction {
+                mu_s: 0.2,
+                mu_d: 0.3
+            },
+            &mut log
+        )
+        .is_err());
     assert!(s.apply(&Command::Cohesion(-1.0), &mut log).is_err());
     assert!(s.apply(&Command::Period(0.0), &mut log).is_err());
     assert_eq!(s.world.law.friction.unwrap().mu_s, 0.4);
@@ -110,7 +154,11 @@ fn every_command_changes_its_parameter_at_a_step_boundary_and_is_logged() {
     s.apply(&Command::Step(1), &mut log).unwrap();
     assert_eq!(s.advance(500, &mut log).unwrap(), 1);
     assert_eq!(s.world.step, paused_at + 1);
-    assert_eq!(log.frames.last(), Some(&(paused_at + 1)), "a single step is shown");
+    assert_eq!(
+        log.frames.last(),
+        Some(&(paused_at + 1)),
+        "a single step is shown"
+    );
     assert_eq!(s.advance(500, &mut log).unwrap(), 0);
     s.apply(&Command::Resume, &mut log).unwrap();
     assert_eq!(s.advance(500, &mut log).unwrap(), 500);
@@ -129,13 +177,28 @@ fn every_command_changes_its_parameter_at_a_step_boundary_and_is_logged() {
     // Reset: the prepared packing, loading restarted with the parameters as they are now.
     s.apply(&Command::ResetToPrepared, &mut log).unwrap();
     assert_eq!(s.world.step, start);
-    let NormalModel::Luding(n) = s.world.law.normal else { panic!() };
+    let NormalModel::Luding(n) = s.world.law.normal else {
+        panic!()
+    };
     assert_eq!(n.kc, 2e4, "cohesion kept");
-    assert!(matches!(s.world.walls[3].control, WallControl::Cosine { period, .. } if period == 0.04));
-    assert!(matches!(s.world.walls[1].control, WallControl::Stress { pressure, .. } if pressure == 150.0));
+    assert!(
+        matches!(s.world.walls[3].control, WallControl::Cosine { period, .. } if period == 0.04)
+    );
+    assert!(
+        matches!(s.world.walls[1].control, WallControl::Stress { pressure, .. } if pressure == 150.0)
+    );
     let text: Vec<&str> = log.events.iter().map(|(_, e)| e.as_str()).collect();
-    for needle in ["paused", "resumed", "state saved to", "restarted from", "reset to the prepared packing"] {
-        assert!(text.iter().any(|e| e.contains(needle)), "event `{needle}` in {text:?}");
+    for needle in [
+        "paused",
+        "resumed",
+        "state saved to",
+        "restarted from",
+        "reset to the prepared packing",
+    ] {
+        assert!(
+            text.iter().any(|e| e.contains(needle)),
+            "event `{needle}` in {text:?}"
+        );
     }
 }
 
@@ -163,8 +226,18 @@ fn turning_friction_off_mid_run_lowers_the_deviatoric_stress() {
     }
     let before = mean_deviator(&mut with, &mut log, 2000);
     mean_deviator(&mut control, &mut log, 2000);
-    with.apply(&Command::Friction { mu_s: 0.0, mu_d: 0.0 }, &mut log).unwrap();
-    assert!(with.world.law.friction.is_none(), "μ = 0: no tangential work at all");
+    with.apply(
+        &Command::Friction {
+            mu_s: 0.0,
+            mu_d: 0.0,
+        },
+        &mut log,
+    )
+    .unwrap();
+    assert!(
+        with.world.law.friction.is_none(),
+        "μ = 0: no tangential work at all"
+    );
     let settle = 10_000;
     mean_deviator(&mut with, &mut log, settle);
     mean_deviator(&mut control, &mut log, settle);

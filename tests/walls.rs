@@ -159,17 +159,36 @@ fn a_time_step_change_mid_run_keeps_the_clock_and_the_wall_path() {
     let mut p = Particles::default();
     p.push(DVec2::new(0.5, 0.5), DVec2::ZERO, 0.0, 0.01, 1.0);
     let (travel, period) = (0.1, 0.02);
-    let top = Wall::new("top", DVec2::new(0.0, 1.0), -DVec2::Y, law)
-        .with_control(WallControl::Cosine { travel, period, start: 0.0 });
+    let top =
+        Wall::new("top", DVec2::new(0.0, 1.0), -DVec2::Y, law).with_control(WallControl::Cosine {
+            travel,
+            period,
+            start: 0.0,
+        });
     let mut w = World::new(p, vec![top], law, settings(1e-5));
     let path = |t: f64| {
-        1.0 - travel * 0.5 * (1.0 - (2.0 * std::f64::consts::PI * t / period).clamp(0.0, std::f64::consts::PI).cos())
+        1.0 - travel
+            * 0.5
+            * (1.0
+                - (2.0 * std::f64::consts::PI * t / period)
+                    .clamp(0.0, std::f64::consts::PI)
+                    .cos())
     };
     w.run(300).unwrap();
     let t = w.time;
     w.set_dt(4e-5);
     w.run(50).unwrap();
-    assert!((w.time - (t + 50.0 * 4e-5)).abs() < 1e-15, "the clock goes on from {t} s: {}", w.time);
-    assert!((w.walls[0].point().y - path(w.time)).abs() < 1e-12, "the wall stays on its path");
-    assert!(w.walls[0].velocity.abs() < 2.0 * travel * std::f64::consts::PI / period, "no jump");
+    assert!(
+        (w.time - (t + 50.0 * 4e-5)).abs() < 1e-15,
+        "the clock goes on from {t} s: {}",
+        w.time
+    );
+    assert!(
+        (w.walls[0].point().y - path(w.time)).abs() < 1e-12,
+        "the wall stays on its path"
+    );
+    assert!(
+        w.walls[0].velocity.abs() < 2.0 * travel * std::f64::consts::PI / period,
+        "no jump"
+    );
 }

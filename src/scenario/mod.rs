@@ -368,7 +368,11 @@ impl Ctx {
             ));
         }
         if let Some(t) = r.every_time {
-            self.positive("recording.every_time", t, "the simulated time between frames in seconds")?;
+            self.positive(
+                "recording.every_time",
+                t,
+                "the simulated time between frames in seconds",
+            )?;
         }
         self.non_negative(
             "recording.contact_force_min",

@@ -78,7 +78,9 @@ fn default_strain_radius() -> f64 {
 }
 
 /// The per-disk field a recording colours the disks by.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[derive(
+    Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, serde::Serialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum ColourField {
     /// |displacement − affine displacement of the box| since the phase began, in mean diameters.

@@ -16,7 +16,9 @@ use std::time::Instant;
 
 use glam::DVec2;
 
-use crate::contact::{ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel};
+use crate::contact::{
+    ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
+};
 use crate::particles::Particles;
 use crate::walls::Wall;
 use crate::world::{Settings, World};
@@ -81,8 +83,20 @@ fn settings(dt: f64, skin: f64) -> Settings {
 fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
     let mut p = Particles::default();
     let gap = 1e-9 * a;
-    p.push(DVec2::new(-a - gap, 0.0), DVec2::new(0.5 * v0, 0.0), 0.0, a, m);
-    p.push(DVec2::new(a + gap, 0.0), DVec2::new(-0.5 * v0, 0.0), 0.0, a, m);
+    p.push(
+        DVec2::new(-a - gap, 0.0),
+        DVec2::new(0.5 * v0, 0.0),
+        0.0,
+        a,
+        m,
+    );
+    p.push(
+        DVec2::new(a + gap, 0.0),
+        DVec2::new(-0.5 * v0, 0.0),
+        0.0,
+        a,
+        m,
+    );
     World::new(p, Vec::new(), law, settings(dt, 0.5 * a))
 }
 
@@ -160,8 +174,18 @@ pub fn linear_collision(zeta: f64, resolutions: &[f64]) -> [Curve; 2] {
     let mut res = Vec::new();
     for (dt, n) in steps_per(tc, resolutions) {
         let c = collide(head_on(a, m, v0, law, dt), 10.0 * tc);
-        dur.push(Point { dt, steps_per_time: n, error: ((c.duration - tc) / tc).abs(), run_time: c.run_time });
-        res.push(Point { dt, steps_per_time: n, error: ((c.restitution - e) / e).abs(), run_time: c.run_time });
+        dur.push(Point {
+            dt,
+            steps_per_time: n,
+            error: ((c.duration - tc) / tc).abs(),
+            run_time: c.run_time,
+        });
+        res.push(Point {
+            dt,
+            steps_per_time: n,
+            error: ((c.restitution - e) / e).abs(),
+            run_time: c.run_time,
+        });
     }
     [
         curve(format!("linear, ζ = {zeta}: t_c"), tc, dur),
@@ -194,9 +218,19 @@ pub fn luding_collision(resolutions: &[f64]) -> [Curve; 2] {
     let mut fmin = Vec::new();
     for (dt, n) in steps_per(tc, resolutions) {
         let c = collide(head_on(a, m, v0, plain, dt), 10.0 * tc);
-        res.push(Point { dt, steps_per_time: n, error: ((c.restitution - e) / e).abs(), run_time: c.run_time });
+        res.push(Point {
+            dt,
+            steps_per_time: n,
+            error: ((c.restitution - e) / e).abs(),
+            run_time: c.run_time,
+        });
         let c = collide(head_on(a, m, v0, sticky, dt), 10.0 * tc);
-        fmin.push(Point { dt, steps_per_time: n, error: ((c.f_min - f_min) / f_min).abs(), run_time: c.run_time });
+        fmin.push(Point {
+            dt,
+            steps_per_time: n,
+            error: ((c.f_min - f_min) / f_min).abs(),
+            run_time: c.run_time,
+        });
     }
     [
         curve("Luding: e_n = √(k1/k2)".into(), e, res),
@@ -227,7 +261,13 @@ pub fn slide_to_roll(resolutions: &[f64]) -> Curve {
     let mut pts = Vec::new();
     for (dt, n) in steps_per(tc, resolutions) {
         let mut p = Particles::default();
-        p.push(DVec2::new(0.0, a - m * g / 1e5), DVec2::new(v0, 0.0), 0.0, a, m);
+        p.push(
+            DVec2::new(0.0, a - m * g / 1e5),
+            DVec2::new(v0, 0.0),
+            0.0,
+            a,
+            m,
+        );
         let mut s = settings(dt, 0.3 * a);
         s.gravity = DVec2::new(0.0, -g);
         let floor = Wall::new("floor", DVec2::ZERO, DVec2::Y, law);
@@ -237,14 +277,24 @@ pub fn slide_to_roll(resolutions: &[f64]) -> Curve {
         w.run(steps).expect("the sliding disk is stable");
         let run_time = start.elapsed().as_secs_f64();
         let v = w.particles.vel[0].x;
-        pts.push(Point { dt, steps_per_time: n, error: ((v - exact) / exact).abs(), run_time });
+        pts.push(Point {
+            dt,
+            steps_per_time: n,
+            error: ((v - exact) / exact).abs(),
+            run_time,
+        });
     }
     curve("slide-to-roll: v = 2v0/3".into(), exact, pts)
 }
 
 fn curve(name: String, exact: f64, points: Vec<Point>) -> Curve {
     let order = observed_order(&points);
-    Curve { name, exact, points, order }
+    Curve {
+        name,
+        exact,
+        points,
+        order,
+    }
 }
 
 /// Every analytic curve of the study.
@@ -323,7 +373,9 @@ pub fn biaxial_cases(
             period,
             inertial_number: s.inertial_number,
             peak_deviator: s.peak_deviator,
-            peak_angle: (s.peak_deviator / (s.peak_sigma_zz + s.peak_sigma_xx)).asin().to_degrees(),
+            peak_angle: (s.peak_deviator / (s.peak_sigma_zz + s.peak_sigma_xx))
+                .asin()
+                .to_degrees(),
             critical_deviator: s.critical_deviator,
             run_time,
         });

@@ -24,17 +24,41 @@ pub fn run_accuracy(out: &Path) -> anyhow::Result<String> {
         let time = [40.0, 640.0]
             .map(|n| at(n).map_or("–".into(), |p| format!("{:.0} µs", p.run_time * 1e6)))
             .join(" / ");
-        writeln!(md, "| {} | {:.6e} | {:.2} | {err} | {time} |", c.name, c.exact, c.order)?;
+        writeln!(
+            md,
+            "| {} | {:.6e} | {:.2} | {err} | {time} |",
+            c.name, c.exact, c.order
+        )?;
     }
-    std::fs::write(out.join("accuracy.json"), serde_json::to_string_pretty(&curves)?)?;
+    std::fs::write(
+        out.join("accuracy.json"),
+        serde_json::to_string_pretty(&curves)?,
+    )?;
     let by = |f: fn(&accuracy::Point) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
         curves
             .iter()
-            .map(|c| (format!("{} (order {:.2})", c.name, c.order), c.points.iter().map(|p| (f(p), p.error)).collect()))
+            .map(|c| {
+                (
+                    format!("{} (order {:.2})", c.name, c.order),
+                    c.points.iter().map(|p| (f(p), p.error)).collect(),
+                )
+            })
             .collect()
     };
-    crate::plots::loglog(&out.join("accuracy.png"), "Relative error against the time step", "steps per contact duration, t_c/Δt", "relative error", &by(|p| p.steps_per_time))?;
-    crate::plots::loglog(&out.join("work_precision.png"), "Work-precision: error against run time", "run time (s)", "relative error", &by(|p| p.run_time))?;
+    crate::plots::loglog(
+        &out.join("accuracy.png"),
+        "Relative error against the time step",
+        "steps per contact duration, t_c/Δt",
+        "relative error",
+        &by(|p| p.steps_per_time),
+    )?;
+    crate::plots::loglog(
+        &out.join("work_precision.png"),
+        "Work-precision: error against run time",
+        "run time (s)",
+        "relative error",
+        &by(|p| p.run_time),
+    )?;
     md.push('\n');
     md.push_str(&biaxial_study(out)?);
     std::fs::write(out.join("accuracy.md"), &md)?;
@@ -50,18 +74,31 @@ pub const STUDY_BIAXIAL: &str = "scenarios/study-biaxial.toml";
 /// Peak stress, friction angle and critical-state stress against Δt and T, relative to fine
 /// reference runs → OUT/biaxial.json, biaxial_dt.png, biaxial_period.png; the markdown table.
 fn biaxial_study(out: &Path) -> anyhow::Result<String> {
-    let base = crate::scenario::Scenario::load(STUDY_BIAXIAL).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let base =
+        crate::scenario::Scenario::load(STUDY_BIAXIAL).map_err(|e| anyhow::anyhow!("{e}"))?;
     let b = base.spec.biaxial.as_ref().expect("a biaxial scenario");
     let (dt0, t0) = (base.dt, b.period);
     // The time step at a quasi-static period 4 T (reference Δt/2), then the period at the base
     // Δt (reference 8 T).
     let dts = [0.5 * dt0, dt0, 2.0 * dt0, 4.0 * dt0, 8.0 * dt0, 16.0 * dt0];
     let periods = [8.0 * t0, 4.0 * t0, 2.0 * t0, t0, 0.5 * t0, 0.25 * t0];
-    let by_dt = accuracy::biaxial_cases(&base, &dts.map(|d| (d, 4.0 * t0)), &out.join("biaxial-dt"))?;
-    let by_t = accuracy::biaxial_cases(&base, &periods.map(|t| (dt0, t)), &out.join("biaxial-period"))?;
-    std::fs::write(out.join("biaxial.json"), serde_json::to_string_pretty(&(&by_dt, &by_t))?)?;
+    let by_dt =
+        accuracy::biaxial_cases(&base, &dts.map(|d| (d, 4.0 * t0)), &out.join("biaxial-dt"))?;
+    let by_t = accuracy::biaxial_cases(
+        &base,
+        &periods.map(|t| (dt0, t)),
+        &out.join("biaxial-period"),
+    )?;
+    std::fs::write(
+        out.join("biaxial.json"),
+        serde_json::to_string_pretty(&(&by_dt, &by_t))?,
+    )?;
     let mut md = String::new();
-    writeln!(md, "Biaxial test ({}), relative to the first row of each block:\n", STUDY_BIAXIAL)?;
+    writeln!(
+        md,
+        "Biaxial test ({}), relative to the first row of each block:\n",
+        STUDY_BIAXIAL
+    )?;
     writeln!(md, "| Δt (s) | T (s) | I | peak q (N/m) | Δ peak | φ_peak (°) | Δφ (°) | critical q (N/m) | Δ critical | run time (s) |")?;
     writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
     let mut curves = Vec::new();
@@ -87,13 +124,20 @@ fn biaxial_study(out: &Path) -> anyhow::Result<String> {
         curves.push((block, peak, angle));
     }
     for (block, peak, angle) in curves {
-        let (file, x) = if block == "Δt" { ("biaxial_dt.png", "time step Δt (s)") } else { ("biaxial_period.png", "loading period T (s)") };
+        let (file, x) = if block == "Δt" {
+            ("biaxial_dt.png", "time step Δt (s)")
+        } else {
+            ("biaxial_period.png", "loading period T (s)")
+        };
         crate::plots::loglog(
             &out.join(file),
             &format!("Biaxial test: change against the reference, by {block}"),
             x,
             "relative change",
-            &[("peak deviator".into(), peak), ("peak friction angle".into(), angle)],
+            &[
+                ("peak deviator".into(), peak),
+                ("peak friction angle".into(), angle),
+            ],
         )?;
     }
     Ok(md)
@@ -104,11 +148,18 @@ fn biaxial_study(out: &Path) -> anyhow::Result<String> {
 pub fn run_stability(out: &Path) -> anyhow::Result<String> {
     std::fs::create_dir_all(out)?;
     let mut md = String::new();
-    writeln!(md, "| ζ | bound ω0Δt = 2(√(1+ζ²) − ζ) | measured limit / bound |")?;
+    writeln!(
+        md,
+        "| ζ | bound ω0Δt = 2(√(1+ζ²) − ζ) | measured limit / bound |"
+    )?;
     writeln!(md, "|---|---|---|")?;
     for zeta in [0.0, 0.1, 0.3, 0.5, 1.0] {
         let limit = stability::measured_limit(1e5, zeta);
-        writeln!(md, "| {zeta} | {:.4} | {limit:.4} |", 2.0 * ((1.0f64 + zeta * zeta).sqrt() - zeta))?;
+        writeln!(
+            md,
+            "| {zeta} | {:.4} | {limit:.4} |",
+            2.0 * ((1.0f64 + zeta * zeta).sqrt() - zeta)
+        )?;
     }
     md.push('\n');
     writeln!(md, "| scene | expected | outcome | steps | energy change beyond work | largest overlap / radius | Z_max | Δt_pair/(√Z_max Δt) | multi-contact warning |")?;
@@ -119,18 +170,36 @@ pub fn run_stability(out: &Path) -> anyhow::Result<String> {
         let detail = match &r.outcome {
             stability::Outcome::Stable => String::new(),
             stability::Outcome::Refused(m) | stability::Outcome::Stopped(m) => {
-                format!(": {}", m.lines().next().unwrap_or("").split(": ").skip(1).collect::<Vec<_>>().join(": "))
+                format!(
+                    ": {}",
+                    m.lines()
+                        .next()
+                        .unwrap_or("")
+                        .split(": ")
+                        .skip(1)
+                        .collect::<Vec<_>>()
+                        .join(": ")
+                )
             }
         };
         writeln!(
             md,
             "| `{file}` | {expected} | **{}**{} | {} | {:+.1e} | {:.3} | {} | {:.2} | {} |",
-            r.outcome.kind(), detail, r.steps, r.energy_change, r.max_overlap, r.max_coordination, r.multi_contact_margin,
+            r.outcome.kind(),
+            detail,
+            r.steps,
+            r.energy_change,
+            r.max_overlap,
+            r.max_coordination,
+            r.multi_contact_margin,
             if r.warning.is_some() { "yes" } else { "–" }
         )?;
         results.push(r);
     }
-    std::fs::write(out.join("stability.json"), serde_json::to_string_pretty(&results)?)?;
+    std::fs::write(
+        out.join("stability.json"),
+        serde_json::to_string_pretty(&results)?,
+    )?;
     std::fs::write(out.join("stability.md"), &md)?;
     Ok(md)
 }

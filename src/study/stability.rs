@@ -58,7 +58,10 @@ pub fn grows(k: f64, zeta: f64, dt_over_bound: f64) -> bool {
 /// to 0.1 %.
 pub fn measured_limit(k: f64, zeta: f64) -> f64 {
     let (mut lo, mut hi) = (0.5, 1.5);
-    assert!(!grows(k, zeta, lo) && grows(k, zeta, hi), "the limit lies in [0.5, 1.5] of the bound");
+    assert!(
+        !grows(k, zeta, lo) && grows(k, zeta, hi),
+        "the limit lies in [0.5, 1.5] of the bound"
+    );
     while hi - lo > 1e-3 {
         let mid = 0.5 * (lo + hi);
         if grows(k, zeta, mid) {
@@ -138,7 +141,10 @@ pub const SUITE: [(&str, &str); 13] = [
 /// Runs one scene: checked as `dem check` does, then stepped with the run-time checks of
 /// `dem run` (energy growth beyond 5 %, overlaps beyond `max_overlap`).
 pub fn run_scene(path: &std::path::Path) -> SceneResult {
-    let file = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    let file = path
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let s = match crate::scenario::Scenario::load(path) {
         Ok(s) => s,
         Err(e) => {
@@ -172,7 +178,11 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
         for (o, &[i, j]) in w.outcomes.iter().zip(&w.pairs.pairs) {
             max_overlap = max_overlap.max(o.overlap / r[i as usize].min(r[j as usize]));
         }
-        let z = crate::fields::coordination(w.particles.len(), &w.pairs.pairs, w.outcomes.iter().map(|o| o.overlap));
+        let z = crate::fields::coordination(
+            w.particles.len(),
+            &w.pairs.pairs,
+            w.outcomes.iter().map(|o| o.overlap),
+        );
         zmax = zmax.max(z.into_iter().max().unwrap_or(0));
         if w.step >= s.steps {
             break;
@@ -189,7 +199,10 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
         outcome,
         steps: w.step,
         energy_change: (e1 - e0 - w.work_in)
-            / e0.abs().max(e1.abs()).max(w.work_in.abs()).max(f64::MIN_POSITIVE),
+            / e0.abs()
+                .max(e1.abs())
+                .max(w.work_in.abs())
+                .max(f64::MIN_POSITIVE),
         max_overlap,
         max_coordination: zmax,
         multi_contact_margin: s.dt_critical / (zmax.max(1) as f64).sqrt() / s.dt,
