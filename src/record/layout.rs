@@ -1,9 +1,10 @@
 //! The default blueprint: the packing large, the stress–strain and volume curves and the time
 //! series beside it, the event log and the scenario below, the time cursor following the live end.
 
+use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Horizontal, Spatial2DView, Tabs, TextDocumentView, TextLogView,
-    TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs,
+    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 /// The layout every recording carries (as its default: a user's own layout is kept).
@@ -47,6 +48,8 @@ pub fn blueprint() -> Blueprint {
             .into(),
     ]);
     Blueprint::new(Vertical::new([top.into(), bottom.into()]).with_row_shares([4.0, 1.0]))
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
         .with_time_panel(
             TimePanel::new()
                 .with_timeline("sim_time")

@@ -307,11 +307,13 @@ impl Logger {
             ("world/contacts/tensile", TENSILE),
         ]) {
             let n = strips.len();
+            // Drawn over the disks (whose draw order is Points2D's default, 30).
             self.rec.log(
                 path,
                 &LineStrips2D::new(strips)
                     .with_radii(radii)
-                    .with_colors(std::iter::repeat_n(rgb(c), n)),
+                    .with_colors(std::iter::repeat_n(rgb(c), n))
+                    .with_draw_order(40.0),
             )?;
         }
         let n = sliding.len();
@@ -319,7 +321,8 @@ impl Logger {
             "world/contacts/sliding",
             &Points2D::new(sliding)
                 .with_radii(std::iter::repeat_n((0.15 * self.diameter) as f32, n))
-                .with_colors(std::iter::repeat_n(rgb(SLIDING), n)),
+                .with_colors(std::iter::repeat_n(rgb(SLIDING), n))
+                .with_draw_order(45.0),
         )?;
         Ok(())
     }
@@ -436,8 +439,7 @@ impl Logger {
                 format!("{path}/curve"),
                 &LineStrips2D::new([LineStrip2D::from_iter(curve.iter().copied())])
                     .with_radii([0.05f32])
-                    .with_colors([rgb(colour)])
-                    .with_labels([label]),
+                        .with_colors([rgb(colour)]),
             )?;
             rec.log(
                 format!("{path}/axes"),
