@@ -22,9 +22,8 @@ sleep 2
 record() { # scenario name colour [extra args]
   local scenario=$1 name=$2 colour=$3
   shift 3
-  if [ ! -s "$out/$name.rrd" ]; then
-    "$dem" run "$scenario" --out "$out/$name" --prep-cache "$out/preparations" \
-      --save "$out/$name.rrd" --colour "$colour" "$@"
+  if [ ! -s "$out/$name/final.csv" ]; then
+    "$dem" run "$scenario" --out "$out/$name" --save "$out/$name.rrd" --colour "$colour" "$@"
   fi
 }
 shot() { # recording png seconds
@@ -33,8 +32,8 @@ shot() { # recording png seconds
 
 # The biaxial box near the peak stress and in critical-state flow (15 %): the shear band shows in
 # the local shear strain of the coarse-grained displacement field.
-record scenarios/biaxial-peak.toml biaxial-peak shear-strain
-record scenarios/biaxial.toml biaxial shear-strain
+record scenarios/biaxial-peak.toml biaxial-peak shear-strain --prep-cache "$out/preparations"
+record scenarios/biaxial.toml biaxial shear-strain --prep-cache "$out/preparations"
 # Force chains: a cohesive packing settled under gravity (tensile contacts blue) and the
 # cohesionless isotropic compression.
 record scenarios/cohesive-settling.toml cohesive coordination

@@ -258,6 +258,10 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 record.record_every != Some(0),
                 "--record-every 0: give the steps between frames, at least 1"
             );
+            anyhow::ensure!(
+                scenario.spec.biaxial.is_some() || (resume.is_none() && prep_cache.is_none()),
+                "--resume and --prep-cache apply to [biaxial] scenarios only"
+            );
             let pool = thread_pool(threads)?;
             let mut recorder = recorder::start(&record, &scenario)?;
             let code = if scenario.spec.biaxial.is_some() {
@@ -266,10 +270,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                     run_biaxial(&scenario, &out, &cache, resume.as_deref(), recorder.watch())
                 })
             } else {
-                anyhow::ensure!(
-                    resume.is_none() && prep_cache.is_none(),
-                    "--resume and --prep-cache apply to [biaxial] scenarios only"
-                );
                 pool.install(|| run_headless(&scenario, &out, recorder.watch()))
             };
             recorder.finish(&record)?;

@@ -421,25 +421,16 @@ impl Logger {
                 *curve = curve.iter().copied().step_by(2).collect();
             }
         }
-        for (path, curve, colour, label) in [
-            (
-                "curves/stress",
-                &self.stress_curve,
-                [214, 39, 40],
-                "10·(σzz − σxx)/p against −ε_zz (%)",
-            ),
-            (
-                "curves/volume",
-                &self.volume_curve,
-                [44, 160, 44],
-                "ε_v (%) against −ε_zz (%)",
-            ),
+        // x = −ε_zz (%), y = 10·(σzz − σxx)/p and ε_v (%): the view names say so.
+        for (path, curve, colour) in [
+            ("curves/stress", &self.stress_curve, [214, 39, 40]),
+            ("curves/volume", &self.volume_curve, [44, 160, 44]),
         ] {
             rec.log(
                 format!("{path}/curve"),
                 &LineStrips2D::new([LineStrip2D::from_iter(curve.iter().copied())])
                     .with_radii([0.05f32])
-                        .with_colors([rgb(colour)]),
+                    .with_colors([rgb(colour)]),
             )?;
             rec.log(
                 format!("{path}/axes"),
