@@ -378,3 +378,41 @@ fn ctrl_c_stops_a_run_with_complete_outputs() {
         3
     );
 }
+
+/// The `dem …` lines of the README's shell blocks (comments cut, `[optional parts]` kept).
+fn readme_commands() -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string("README.md").unwrap();
+    let mut out = Vec::new();
+    let mut in_sh = false;
+    for line in text.lines() {
+        if line.starts_with("```") {
+            in_sh = line.trim() == "```sh";
+            continue;
+        }
+        let cmd = line.split(" #").next().unwrap().trim();
+        if in_sh && cmd.starts_with("dem ") {
+            out.push(cmd.replace(['[', ']'], "").split_whitespace().map(str::to_owned).collect());
+        }
+    }
+    out
+}
+
+#[test]
+fn every_dem_command_in_the_readme_parses_and_names_files_that_exist() {
+    use clap::Parser;
+    let cmds = readme_commands();
+    assert!(cmds.len() >= 15, "the README shows the commands ({})", cmds.len());
+    for words in &cmds {
+        if let Err(e) = dem::cli::Cli::try_parse_from(words) {
+            panic!("README: `{}` does not parse:\n{e}", words.join(" "));
+        }
+        for w in words.iter().filter(|w| w.starts_with("scenarios/")) {
+            assert!(std::path::Path::new(w).exists(), "README: `{}` names {w}, which is missing", words.join(" "));
+        }
+    }
+    // The checks run as shown.
+    for words in cmds.iter().filter(|w| w[1] == "check") {
+        let out = dem().args(&words[1..]).output().unwrap();
+        assert!(out.status.success(), "README: `{}` fails:\n{}", words.join(" "), stderr(&out));
+    }
+}
