@@ -146,15 +146,25 @@ fn a_headless_recording_holds_every_entity_with_one_batch_per_frame() {
         header.iter().position(|h| *h == "step").unwrap(),
         header.iter().position(|h| *h == "contacts").unwrap(),
     );
-    let compressive = &r.component("world/contacts/compressive", "LineStrips2D:strips").unwrap().by_step;
-    let tensile = &r.component("world/contacts/tensile", "LineStrips2D:strips").unwrap().by_step;
+    let compressive = &r
+        .component("world/contacts/compressive", "LineStrips2D:strips")
+        .unwrap()
+        .by_step;
+    let tensile = &r
+        .component("world/contacts/tensile", "LineStrips2D:strips")
+        .unwrap()
+        .by_step;
     let mut compared = 0;
     for line in csv.lines().skip(1) {
         let v: Vec<&str> = line.split(',').collect();
         let step: i64 = v[step_col].parse().unwrap();
         let contacts: usize = v[contacts_col].parse().unwrap();
         if let (Some(c), Some(t)) = (compressive.get(&step), tensile.get(&step)) {
-            assert_eq!(c + t, contacts, "step {step}: strips drawn = touching pairs");
+            assert_eq!(
+                c + t,
+                contacts,
+                "step {step}: strips drawn = touching pairs"
+            );
             compared += 1;
         }
     }
@@ -265,11 +275,22 @@ fn without_a_recording_no_recorder_thread_runs_and_no_snapshot_is_built() {
             .unwrap();
         let err = stderr(&out);
         assert!(out.status.success(), "{err}");
-        let line = err.lines().find(|l| l.starts_with("stats:")).expect("DEM_STATS prints the counters").to_owned();
-        let n: Vec<u64> = line.split(|c: char| !c.is_ascii_digit()).filter_map(|w| w.parse().ok()).collect();
+        let line = err
+            .lines()
+            .find(|l| l.starts_with("stats:"))
+            .expect("DEM_STATS prints the counters")
+            .to_owned();
+        let n: Vec<u64> = line
+            .split(|c: char| !c.is_ascii_digit())
+            .filter_map(|w| w.parse().ok())
+            .collect();
         (n[0], n[1])
     };
-    assert_eq!(stats(&[]), (0, 0), "no recorder thread, no snapshot without a recording");
+    assert_eq!(
+        stats(&[]),
+        (0, 0),
+        "no recorder thread, no snapshot without a recording"
+    );
     let rrd = dir.join("r.rrd").display().to_string();
     assert_eq!(
         stats(&["--save", &rrd, "--record-every", "1000"]),
