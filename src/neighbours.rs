@@ -18,11 +18,6 @@ pub struct PairList {
     pub pairs: Vec<[u32; 2]>,
     /// Pair index → contact history (all zero while the pair does not touch).
     pub history: Vec<ContactHistory>,
-    /// Per particle, the pairs it belongs to, in increasing pair index (CSR: `offsets` has
-    /// N + 1 entries). An entry is `pair << 1 | role`, role 0 = particle is `i`, 1 = it is `j`.
-    pub offsets: Vec<u32>,
-    /// CSR entries, see `offsets`.
-    pub entries: Vec<u32>,
 }
 
 impl PairList {
@@ -36,34 +31,11 @@ impl PairList {
     }
 
     /// Replaces the pair list by `new_pairs` (sorted), keeping the history of pairs present in
-    /// both, and rebuilds the per-particle index for `n` particles.
-    pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, n: usize) {
+    /// both. (`n`, the number of particles, is kept for callers; forces are summed in pair
+    /// order, so no per-particle index is needed.)
+    pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, _n: usize) {
         self.history = carry_history(&self.pairs, &self.history, &new_pairs);
         self.pairs = new_pairs;
-        self.build_index(n);
-    }
-
-    fn build_index(&mut self, n: usize) {
-        let mut counts = vec![0u32; n + 1];
-        for &[i, j] in &self.pairs {
-            counts[i as usize + 1] += 1;
-            counts[j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            counts[k + 1] += counts[k];
-        }
-        let mut fill = counts.clone();
-        let mut entries = vec![0u32; self.pairs.len() * 2];
-        // Pairs in increasing index, so each particle's entries come out in increasing order.
-        for (p, &[i, j]) in self.pairs.iter().enumerate() {
-            let p = p as u32;
-            entries[fill[i as usize] as usize] = p << 1;
-            fill[i as usize] += 1;
-            entries[fill[j as usize] as usize] = (p << 1) | 1;
-            fill[j as usize] += 1;
-        }
-        self.offsets = counts;
-        self.entries = entries;
     }
 }
 

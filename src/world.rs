@@ -291,7 +291,7 @@ impl World {
         // 4a. Pair contacts, in parallel; each pair writes only its own history and outcome.
         // 4b. Each particle's pair forces are summed in a fixed order (increasing pair index),
         //     so the result is bit-identical for any number of threads: on one thread while
-        //     the pairs are computed (in pair order), on several in a gather pass afterwards.
+        //     the pairs are computed, on several in one sequential pass afterwards.
         let frictional = law.friction.is_some();
         let one_thread = rayon::current_num_threads() == 1;
         let worst = {
@@ -316,7 +316,12 @@ impl World {
             ))
         };
         if !one_thread {
-            gather(&mut self.particles, &self.pairs, &self.outcomes, frictional);
+            scatter(
+                &mut self.particles,
+                &self.pairs.pairs,
+                &self.outcomes,
+                frictional,
+            );
         }
         // 4c. Wall contacts, wall by wall, particle by particle (few: O(√N)).
         for w in &mut self.walls {
@@ -592,7 +597,7 @@ fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     // One thread: a plain loop (no scheduling cost); more: rayon. Each pair writes only its
     // own slots and the reduction picks the same maximum either way, so results are identical.
     if let Some((force, torque, frictional)) = scatter {
-        // The same additions, in the same order, as `gather` (zero outcomes included, so even
+        // The same additions, in the same order, as `scatter` (zero outcomes included, so even
         // the signs of zeros agree).
         let mut worst = (0.0, 0);
         for (k, ((pair, h), o)) in pairs
@@ -643,39 +648,21 @@ fn worst_of(a: (f64, usize), b: (f64, usize)) -> (f64, usize) {
     }
 }
 
-fn gather(p: &mut Particles, pairs: &PairList, outcomes: &[PairOutcome], frictional: bool) {
-    let (offsets, entries) = (&pairs.offsets, &pairs.entries);
-    p.force
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(2048)
-        .for_each(|(i, f)| {
-            let mut sum = DVec2::ZERO;
-            for &e in &entries[offsets[i] as usize..offsets[i + 1] as usize] {
-                let o = &outcomes[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    sum += o.force;
-                } else {
-                    sum -= o.force;
-                }
-            }
-            *f = sum;
-        });
-    if frictional {
-        p.torque
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(2048)
-            .for_each(|(i, t)| {
-                let mut sum = 0.0;
-                for &e in &entries[offsets[i] as usize..offsets[i + 1] as usize] {
-                    let o = &outcomes[(e >> 1) as usize];
-                    sum += if e & 1 == 0 { o.torque_i } else { o.torque_j };
-                }
-                *t = sum;
-            });
-    } else {
-        p.torque.iter_mut().for_each(|t| *t = 0.0);
+/// The pair forces added to the particles in pair order: the same additions, in the same order,
+/// as the one-thread loop (a sequential pass: cheaper than a per-particle gather through the
+/// CSR index, measured: `dem bench --n 1950,50000 --threads 2`).
+fn scatter(p: &mut Particles, pairs: &[[u32; 2]], outcomes: &[PairOutcome], frictional: bool) {
+    let (force, torque) = (&mut p.force, &mut p.torque);
+    force.iter_mut().for_each(|f| *f = DVec2::ZERO);
+    torque.iter_mut().for_each(|t| *t = 0.0);
+    for (&[i, j], o) in pairs.iter().zip(outcomes) {
+        let (i, j) = (i as usize, j as usize);
+        force[i] += o.force;
+        force[j] -= o.force;
+        if frictional {
+            torque[i] += o.torque_i;
+            torque[j] += o.torque_j;
+        }
     }
 }
 
