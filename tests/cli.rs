@@ -391,7 +391,12 @@ fn readme_commands() -> Vec<Vec<String>> {
         }
         let cmd = line.split(" #").next().unwrap().trim();
         if in_sh && cmd.starts_with("dem ") {
-            out.push(cmd.replace(['[', ']'], "").split_whitespace().map(str::to_owned).collect());
+            out.push(
+                cmd.replace(['[', ']'], "")
+                    .split_whitespace()
+                    .map(str::to_owned)
+                    .collect(),
+            );
         }
     }
     out
@@ -401,18 +406,31 @@ fn readme_commands() -> Vec<Vec<String>> {
 fn every_dem_command_in_the_readme_parses_and_names_files_that_exist() {
     use clap::Parser;
     let cmds = readme_commands();
-    assert!(cmds.len() >= 15, "the README shows the commands ({})", cmds.len());
+    assert!(
+        cmds.len() >= 15,
+        "the README shows the commands ({})",
+        cmds.len()
+    );
     for words in &cmds {
         if let Err(e) = dem::cli::Cli::try_parse_from(words) {
             panic!("README: `{}` does not parse:\n{e}", words.join(" "));
         }
         for w in words.iter().filter(|w| w.starts_with("scenarios/")) {
-            assert!(std::path::Path::new(w).exists(), "README: `{}` names {w}, which is missing", words.join(" "));
+            assert!(
+                std::path::Path::new(w).exists(),
+                "README: `{}` names {w}, which is missing",
+                words.join(" ")
+            );
         }
     }
     // The checks run as shown.
     for words in cmds.iter().filter(|w| w[1] == "check") {
         let out = dem().args(&words[1..]).output().unwrap();
-        assert!(out.status.success(), "README: `{}` fails:\n{}", words.join(" "), stderr(&out));
+        assert!(
+            out.status.success(),
+            "README: `{}` fails:\n{}",
+            words.join(" "),
+            stderr(&out)
+        );
     }
 }
