@@ -789,9 +789,12 @@ fn run_bench(
             let steps = steps.min((2e8 / n as f64) as u64).max(100);
             for &t in threads {
                 let pool = thread_pool(Some(t))?;
-                let timing = pool.install(|| {
+                let (timing, bytes) = pool.install(|| {
+                    let before = resident_bytes();
                     let mut world = bench::bench_world(n, law);
-                    bench::time_steps(&mut world, steps)
+                    let timing = bench::time_steps(&mut world, steps);
+                    // The world's memory: resident set now less before it was built.
+                    (timing, resident_bytes().saturating_sub(before))
                 });
                 let recorded = match record_every {
                     Some(k) => {
@@ -807,19 +810,32 @@ fn run_bench(
                     None => String::new(),
                 };
                 println!(
-                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>10.2} {:>8}{recorded}",
+                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>10.2} {:>8} {:>8.0}{recorded}",
                     format!("{law:?}"),
                     timing.particles,
                     timing.threads,
                     timing.steps,
                     timing.ns_per_particle_step,
                     timing.contacts_per_particle,
-                    timing.neighbour_builds
+                    timing.neighbour_builds,
+                    bytes as f64 / timing.particles as f64
                 );
             }
         }
     }
     Ok(())
+}
+
+/// The process's resident memory, bytes (Linux `/proc/self/status`; 0 elsewhere).
+fn resident_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
+        .map_or(0, |kib| kib * 1024)
 }
 
 /// Times the bench scene recorded every `k` steps to a scratch .rrd: (timing, (sent, dropped)).
