@@ -213,11 +213,12 @@ pub fn start_loading(mut w: World, s: &Scenario) -> (World, Loading) {
 /// The measured row of the current state.
 pub fn row(w: &World, l: &Loading) -> (Row, BoxState) {
     let b = measure::measure_box(w);
+    let (strain_xx, strain_zz, strain_v) = b.strains(l.x0, l.z0);
     let row = Row {
         time: w.time - l.t0,
-        strain_zz: (b.height - l.z0) / l.z0,
-        strain_xx: (b.width - l.x0) / l.x0,
-        strain_v: (b.width * b.height - l.x0 * l.z0) / (l.x0 * l.z0),
+        strain_zz,
+        strain_xx,
+        strain_v,
         sigma_xx_wall: b.wall_xx,
         sigma_zz_wall: b.wall_zz,
         sigma_xx: b.stress.xx,

@@ -46,6 +46,18 @@ pub struct BoxState {
     pub coordination: f64,
 }
 
+impl BoxState {
+    /// Engineering strains (ε_xx, ε_zz, ε_v) from the reference box `x0` × `z0`, m: ε = (L − L0)/L0,
+    /// ε_v = (A − A0)/A0, negative in compression.
+    pub fn strains(&self, x0: f64, z0: f64) -> (f64, f64, f64) {
+        (
+            (self.width - x0) / x0,
+            (self.height - z0) / z0,
+            (self.width * self.height - x0 * z0) / (x0 * z0),
+        )
+    }
+}
+
 /// Measures a box whose walls are `left, right, bottom, top` (indices 0..4).
 ///
 /// The contact part of the stress sums, over every contact, (branch vector) ⊗ (force) with the

@@ -616,14 +616,6 @@ fn pair_forces<N: NormalLaw, T: TangentialLaw>(
             }
         }
         worst
-    } else if rayon::current_num_threads() == 1 {
-        pairs
-            .iter()
-            .zip(history.iter_mut())
-            .zip(outcomes.iter_mut())
-            .enumerate()
-            .map(contact)
-            .fold((0.0, 0), worst_of)
     } else {
         pairs
             .par_iter()

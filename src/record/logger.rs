@@ -19,7 +19,7 @@ use rerun::{
     TextDocument, TextLog,
 };
 
-use super::{colour, mean_diameter, strains, Display, Message, Snapshot};
+use super::{colour, mean_diameter, Display, Message, Snapshot};
 use crate::fields::{self, BoxFrame, Neighbourhoods};
 
 use crate::monitor::{Level, Phase};
@@ -403,7 +403,7 @@ impl Logger {
         let Some(r) = &s.context.reference else {
             return Ok(());
         };
-        let (_, ezz, ev) = strains(b, r);
+        let (_, ezz, ev) = b.strains(r.x0, r.z0);
         rec.log("plots/strain/volumetric", &Scalars::single(ev))?;
         rec.log("plots/strain/axial", &Scalars::single(ezz))?;
         let p = self

@@ -27,7 +27,7 @@ use glam::DVec2;
 
 use crate::measure::{self, BoxState};
 pub use crate::monitor::Display;
-use crate::monitor::{Cadence, Context, Level, Monitor, Phase, Reference};
+use crate::monitor::{Cadence, Context, Level, Monitor, Phase};
 use crate::scenario::Scenario;
 use crate::world::World;
 
@@ -443,12 +443,4 @@ fn open(sinks: &[Sink], name: &str) -> anyhow::Result<rerun::RecordingStream> {
 /// The mean disk diameter, m.
 pub(crate) fn mean_diameter(radius: &[f64]) -> f64 {
     2.0 * radius.iter().sum::<f64>() / radius.len().max(1) as f64
-}
-
-/// The loading reference's strains of a box state.
-pub(crate) fn strains(b: &BoxState, r: &Reference) -> (f64, f64, f64) {
-    let ezz = (b.height - r.z0) / r.z0;
-    let exx = (b.width - r.x0) / r.x0;
-    let ev = (b.width * b.height - r.x0 * r.z0) / (r.x0 * r.z0);
-    (exx, ezz, ev)
 }

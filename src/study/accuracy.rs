@@ -36,6 +36,19 @@ pub struct Point {
     pub run_time: f64,
 }
 
+impl Point {
+    /// The point of a run at `dt` (`n` steps per contact) that measured `value` against
+    /// `exact` in `run_time` seconds.
+    fn new(dt: f64, n: f64, value: f64, exact: f64, run_time: f64) -> Self {
+        Point {
+            dt,
+            steps_per_time: n,
+            error: ((value - exact) / exact).abs(),
+            run_time,
+        }
+    }
+}
+
 /// A quantity measured over a sweep of time steps.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Curve {
@@ -174,18 +187,8 @@ pub fn linear_collision(zeta: f64, resolutions: &[f64]) -> [Curve; 2] {
     let mut res = Vec::new();
     for (dt, n) in steps_per(tc, resolutions) {
         let c = collide(head_on(a, m, v0, law, dt), 10.0 * tc);
-        dur.push(Point {
-            dt,
-            steps_per_time: n,
-            error: ((c.duration - tc) / tc).abs(),
-            run_time: c.run_time,
-        });
-        res.push(Point {
-            dt,
-            steps_per_time: n,
-            error: ((c.restitution - e) / e).abs(),
-            run_time: c.run_time,
-        });
+        dur.push(Point::new(dt, n, c.duration, tc, c.run_time));
+        res.push(Point::new(dt, n, c.restitution, e, c.run_time));
     }
     [
         curve(format!("linear, ζ = {zeta}: t_c"), tc, dur),
@@ -218,19 +221,9 @@ pub fn luding_collision(resolutions: &[f64]) -> [Curve; 2] {
     let mut fmin = Vec::new();
     for (dt, n) in steps_per(tc, resolutions) {
         let c = collide(head_on(a, m, v0, plain, dt), 10.0 * tc);
-        res.push(Point {
-            dt,
-            steps_per_time: n,
-            error: ((c.restitution - e) / e).abs(),
-            run_time: c.run_time,
-        });
+        res.push(Point::new(dt, n, c.restitution, e, c.run_time));
         let c = collide(head_on(a, m, v0, sticky, dt), 10.0 * tc);
-        fmin.push(Point {
-            dt,
-            steps_per_time: n,
-            error: ((c.f_min - f_min) / f_min).abs(),
-            run_time: c.run_time,
-        });
+        fmin.push(Point::new(dt, n, c.f_min, f_min, c.run_time));
     }
     [
         curve("Luding: e_n = √(k1/k2)".into(), e, res),
@@ -277,12 +270,7 @@ pub fn slide_to_roll(resolutions: &[f64]) -> Curve {
         w.run(steps).expect("the sliding disk is stable");
         let run_time = start.elapsed().as_secs_f64();
         let v = w.particles.vel[0].x;
-        pts.push(Point {
-            dt,
-            steps_per_time: n,
-            error: ((v - exact) / exact).abs(),
-            run_time,
-        });
+        pts.push(Point::new(dt, n, v, exact, run_time));
     }
     curve("slide-to-roll: v = 2v0/3".into(), exact, pts)
 }
