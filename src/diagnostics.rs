@@ -153,9 +153,10 @@ pub fn multi_contact_warning(w: &crate::world::World, dt_pair_bound: f64) -> Opt
     let z = crate::fields::coordination(
         w.particles.len(),
         &w.pairs.pairs,
-        w.outcomes.iter().map(|o| o.overlap),
+        w.outcomes().iter().map(|o| o.overlap),
     );
     let (i, &zmax) = z.iter().enumerate().max_by_key(|(_, &z)| z)?;
+    let i = w.particles.id_of(i);
     let bound = dt_pair_bound / (zmax.max(1) as f64).sqrt();
     (w.settings.dt > bound).then(|| {
         format!(

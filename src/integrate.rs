@@ -5,63 +5,137 @@
 //! integrateBefore/AfterForceComputation scheme, second order for smooth forces, and the scheme
 //! for which the stability bound ω0·Δt < 2(√(1+ζ²) − ζ) of contact-model.md §4.7 holds.
 
+use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::particles::Particles;
 
 const MIN_LEN: usize = 4096;
 
-/// v += F/m·Δt/2 and ω += τ/I·Δt/2 for every particle.
-pub fn half_kick(p: &mut Particles, dt: f64) {
+/// Stages 1–2 in one pass over the particles: the first half kick v += F/m·Δt/2 (ω += τ/I·Δt/2
+/// when `rotation`) and the drift x += v·Δt, θ += ω·Δt. The forces (torques when `rotation`)
+/// are cleared in the same pass for stage 4 to add into. Returns the largest squared distance
+/// of a particle from its position in `reference` (the last neighbour build), or ∞ when the
+/// reference does not cover every particle. The same operations as a separate kick and drift,
+/// so the result is identical; only the memory traffic is less.
+pub fn kick_drift(p: &mut Particles, dt: f64, reference: &[DVec2], rotation: bool) -> f64 {
     let h = 0.5 * dt;
+    let move2 = |((((x, v), f), im), r): Translate<'_>| {
+        *v += *f * (im * h);
+        *f = DVec2::ZERO;
+        *x += *v * dt;
+        (*x - *r).length_squared()
+    };
+    let max_move2 = if reference.len() != p.pos.len() {
+        let far = DVec2::splat(f64::INFINITY);
+        let reference = vec![far; p.pos.len()];
+        translate(p, &reference, move2);
+        f64::INFINITY
+    } else {
+        translate(p, reference, move2)
+    };
+    let angle = |(a, w): (&mut f64, &f64)| *a += w * dt;
+    if rotation {
+        let spin = |(((w, t), ii), a): (((&mut f64, &mut f64), &f64), &mut f64)| {
+            *w += *t * ii * h;
+            *t = 0.0;
+            *a += *w * dt;
+        };
+        if rayon::current_num_threads() == 1 {
+            p.omega
+                .iter_mut()
+                .zip(p.torque.iter_mut())
+                .zip(&p.inv_inertia)
+                .zip(p.angle.iter_mut())
+                .for_each(spin);
+        } else {
+            p.omega
+                .par_iter_mut()
+                .zip(p.torque.par_iter_mut())
+                .zip(p.inv_inertia.par_iter())
+                .zip(p.angle.par_iter_mut())
+                .with_min_len(MIN_LEN)
+                .for_each(spin);
+        }
+    } else if rayon::current_num_threads() == 1 {
+        p.angle.iter_mut().zip(&p.omega).for_each(angle);
+    } else {
+        p.angle
+            .par_iter_mut()
+            .zip(p.omega.par_iter())
+            .with_min_len(MIN_LEN)
+            .for_each(angle);
+    }
+    max_move2
+}
+
+type Translate<'a> = (
+    (((&'a mut DVec2, &'a mut DVec2), &'a mut DVec2), &'a f64),
+    &'a DVec2,
+);
+
+/// Applies `f` to (x, v, F, 1/m, reference) of every particle and returns the largest result
+/// (a maximum: the same for any split over threads).
+fn translate(
+    p: &mut Particles,
+    reference: &[DVec2],
+    f: impl Fn(Translate<'_>) -> f64 + Sync + Send,
+) -> f64 {
+    if rayon::current_num_threads() == 1 {
+        p.pos
+            .iter_mut()
+            .zip(p.vel.iter_mut())
+            .zip(p.force.iter_mut())
+            .zip(&p.inv_mass)
+            .zip(reference)
+            .map(f)
+            .fold(0.0, f64::max)
+    } else {
+        p.pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.force.par_iter_mut())
+            .zip(p.inv_mass.par_iter())
+            .zip(reference.par_iter())
+            .with_min_len(MIN_LEN)
+            .map(f)
+            .reduce(|| 0.0, f64::max)
+    }
+}
+
+/// Stage 5: v += F/m·Δt/2 for every particle, and ω += τ/I·Δt/2 when `rotation` (without
+/// friction there are no torques and spins stay as they are).
+pub fn half_kick(p: &mut Particles, dt: f64, rotation: bool) {
+    let h = 0.5 * dt;
+    let kick = |((v, f), im): ((&mut DVec2, &DVec2), &f64)| *v += *f * (im * h);
+    let spin = |((w, t), ii): ((&mut f64, &f64), &f64)| *w += t * ii * h;
+    if rayon::current_num_threads() == 1 {
+        p.vel
+            .iter_mut()
+            .zip(&p.force)
+            .zip(&p.inv_mass)
+            .for_each(kick);
+        if rotation {
+            p.omega
+                .iter_mut()
+                .zip(&p.torque)
+                .zip(&p.inv_inertia)
+                .for_each(spin);
+        }
+        return;
+    }
     p.vel
         .par_iter_mut()
         .zip(p.force.par_iter())
         .zip(p.inv_mass.par_iter())
         .with_min_len(MIN_LEN)
-        .for_each(|((v, f), im)| *v += *f * (im * h));
-    p.omega
-        .par_iter_mut()
-        .zip(p.torque.par_iter())
-        .zip(p.inv_inertia.par_iter())
-        .with_min_len(MIN_LEN)
-        .for_each(|((w, t), ii)| *w += t * ii * h);
-}
-
-/// x += v·Δt and θ += ω·Δt for every particle. Returns the largest squared distance of a
-/// particle from its position in `reference` (the last neighbour build), measured in the same
-/// pass.
-pub fn drift(p: &mut Particles, dt: f64, reference: &[glam::DVec2]) -> f64 {
-    let max_move2 = if reference.len() != p.pos.len() {
-        // No reference for every particle: move them all and ask for a rebuild.
-        p.pos
+        .for_each(kick);
+    if rotation {
+        p.omega
             .par_iter_mut()
-            .zip(p.vel.par_iter())
-            .for_each(|(x, v)| *x += *v * dt);
-        f64::INFINITY
-    } else if rayon::current_num_threads() == 1 {
-        let mut m: f64 = 0.0;
-        for ((x, v), r) in p.pos.iter_mut().zip(&p.vel).zip(reference) {
-            *x += *v * dt;
-            m = m.max((*x - *r).length_squared());
-        }
-        m
-    } else {
-        p.pos
-            .par_iter_mut()
-            .zip(p.vel.par_iter())
-            .zip(reference.par_iter())
+            .zip(p.torque.par_iter())
+            .zip(p.inv_inertia.par_iter())
             .with_min_len(MIN_LEN)
-            .map(|((x, v), r)| {
-                *x += *v * dt;
-                (*x - *r).length_squared()
-            })
-            .reduce(|| 0.0, f64::max)
-    };
-    p.angle
-        .par_iter_mut()
-        .zip(p.omega.par_iter())
-        .with_min_len(MIN_LEN)
-        .for_each(|(a, w)| *a += w * dt);
-    max_move2
+            .for_each(spin);
+    }
 }

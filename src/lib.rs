@@ -30,6 +30,7 @@ pub mod cli;
 pub mod contact;
 pub mod diagnostics;
 pub mod fields;
+pub mod forces;
 pub mod integrate;
 pub mod measure;
 pub mod monitor;

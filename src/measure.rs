@@ -74,7 +74,7 @@ pub fn measure_box(w: &World) -> BoxState {
     let area = width * height;
     let p = &w.particles;
     let mut s = Tensor2::default();
-    for (k, o) in w.outcomes.iter().enumerate() {
+    for (k, o) in w.outcomes().iter().enumerate() {
         if o.overlap > 0.0 {
             let [i, j] = w.pairs.pairs[k];
             let l = p.pos[i as usize] - p.pos[j as usize];

@@ -18,6 +18,16 @@ pub struct PairList {
     pub pairs: Vec<[u32; 2]>,
     /// Pair index → contact history (all zero while the pair does not touch).
     pub history: Vec<ContactHistory>,
+    /// Pair index → force on i of the last force evaluation, N (on j it is the negative; zero
+    /// while the pair does not touch). The only per-pair result the step stores: overlaps,
+    /// normal and tangential forces and torques follow from it and the positions
+    /// ([`crate::world::World::outcomes`]).
+    #[serde(default)]
+    pub force: Vec<DVec2>,
+    /// Block b of the pair loop ([`crate::forces::BLOCK`] particles) owns the pairs
+    /// `block_start[b]..block_start[b + 1]` (those whose i is in the block).
+    #[serde(default)]
+    pub block_start: Vec<usize>,
 }
 
 impl PairList {
@@ -30,36 +40,80 @@ impl PairList {
         self.pairs.is_empty()
     }
 
-    /// Replaces the pair list by `new_pairs` (sorted), keeping the history of pairs present in
-    /// both. (`n`, the number of particles, is kept for callers; forces are summed in pair
-    /// order, so no per-particle index is needed.)
-    pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, _n: usize) {
-        self.history = carry_history(&self.pairs, &self.history, &new_pairs);
+    /// Replaces the pair list by `new_pairs` (sorted) for `n` particles, keeping the history
+    /// and last force of pairs present in both.
+    pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, n: usize) {
+        let from = carried(&self.pairs, &new_pairs);
+        self.history = take(&from, &self.history);
+        self.force = take(&from, &self.force);
         self.pairs = new_pairs;
+        self.index_blocks(n);
+    }
+
+    /// Makes the derived parts consistent with `pairs` (after reading a restart file written
+    /// before they existed): forces sized to the pairs, block starts.
+    pub fn repair(&mut self, n: usize) {
+        self.force.resize(self.pairs.len(), DVec2::ZERO);
+        self.history
+            .resize(self.pairs.len(), ContactHistory::default());
+        self.index_blocks(n);
+    }
+
+    fn index_blocks(&mut self, n: usize) {
+        let blocks = n.div_ceil(crate::forces::BLOCK).max(1);
+        self.block_start = (0..=blocks)
+            .map(|b| {
+                let first = (b * crate::forces::BLOCK) as u32;
+                self.pairs.partition_point(|p| p[0] < first)
+            })
+            .collect();
+        *self.block_start.last_mut().expect("at least one block") = self.pairs.len();
+    }
+
+    /// The fraction of pairs whose j lies in a later block than their i (their force on j is
+    /// added in the sequential pass after the parallel pair loop): small when the particles
+    /// are ordered in space.
+    pub fn cross_block_fraction(&self) -> f64 {
+        let b = crate::forces::BLOCK as u32;
+        let cross = self.pairs.iter().filter(|p| p[0] / b != p[1] / b).count();
+        cross as f64 / self.pairs.len().max(1) as f64
     }
 }
 
-/// The history of each key of `new` (sorted) taken from `old` (sorted, with `old_history`)
-/// where the key was already there, zero where it is new: a merge of the two sorted lists.
-pub fn carry_history<K: Ord>(
-    old: &[K],
-    old_history: &[ContactHistory],
-    new: &[K],
-) -> Vec<ContactHistory> {
-    let mut history = vec![ContactHistory::default(); new.len()];
+/// For each key of `new` (sorted), its index in `old` (sorted) or `u32::MAX` where it is new:
+/// a merge of the two sorted lists.
+pub fn carried<K: Ord>(old: &[K], new: &[K]) -> Vec<u32> {
+    let mut from = vec![u32::MAX; new.len()];
     let (mut a, mut b) = (0, 0);
     while a < old.len() && b < new.len() {
         match old[a].cmp(&new[b]) {
             std::cmp::Ordering::Less => a += 1,
             std::cmp::Ordering::Greater => b += 1,
             std::cmp::Ordering::Equal => {
-                history[b] = old_history[a];
+                from[b] = a as u32;
                 a += 1;
                 b += 1;
             }
         }
     }
-    history
+    from
+}
+
+/// `values` taken at the indices `from` (see [`carried`]); default where there is none.
+pub fn take<V: Copy + Default>(from: &[u32], values: &[V]) -> Vec<V> {
+    from.iter()
+        .map(|&a| values.get(a as usize).copied().unwrap_or_default())
+        .collect()
+}
+
+/// The history of each key of `new` (sorted) taken from `old` (sorted, with `old_history`)
+/// where the key was already there, zero where it is new.
+pub fn carry_history<K: Ord>(
+    old: &[K],
+    old_history: &[ContactHistory],
+    new: &[K],
+) -> Vec<ContactHistory> {
+    take(&carried(old, new), old_history)
 }
 
 /// A uniform grid of square cells over the particles' bounding box.
@@ -183,4 +237,39 @@ pub fn candidate_pairs_brute_force(pos: &[DVec2], radius: &[f64], skin: f64) -> 
         }
     }
     out
+}
+
+/// An order of the particles along space, for cache locality: by cell of a grid of side `cell`
+/// (m) in Morton (Z-curve) order, by index within a cell. Returned as `order[k]` = the index of
+/// the particle that goes to index k. Deterministic (a sort on unique keys).
+pub fn spatial_order(pos: &[DVec2], cell: f64) -> Vec<u32> {
+    let mut lo = DVec2::splat(f64::INFINITY);
+    for p in pos {
+        lo = lo.min(*p);
+    }
+    let inv = 1.0 / cell;
+    // `as u32` saturates (and maps NaN to 0), so any position gets a key.
+    let key = |p: DVec2| -> u64 {
+        let cx = ((p.x - lo.x) * inv) as u32;
+        let cy = ((p.y - lo.y) * inv) as u32;
+        spread_bits(cx) | (spread_bits(cy) << 1)
+    };
+    let mut keyed: Vec<(u64, u32)> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| (key(p), i as u32))
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// The bits of `x` moved to the even bit positions of a u64 (for Morton keys).
+fn spread_bits(x: u32) -> u64 {
+    let mut v = x as u64;
+    v = (v | (v << 16)) & 0x0000_FFFF_0000_FFFF;
+    v = (v | (v << 8)) & 0x00FF_00FF_00FF_00FF;
+    v = (v | (v << 4)) & 0x0F0F_0F0F_0F0F_0F0F;
+    v = (v | (v << 2)) & 0x3333_3333_3333_3333;
+    v = (v | (v << 1)) & 0x5555_5555_5555_5555;
+    v
 }

@@ -36,7 +36,7 @@ impl SeriesWriter {
             .pairs
             .pairs
             .iter()
-            .zip(&world.outcomes)
+            .zip(&world.outcomes())
             .map(|(&[i, j], o)| {
                 o.overlap
                     / world.particles.radius[i as usize].min(world.particles.radius[j as usize])
@@ -74,11 +74,19 @@ pub fn write_final(path: &Path, world: &World) -> std::io::Result<()> {
     let mut out = BufWriter::new(File::create(path)?);
     writeln!(out, "id,x,y,vx,vy,omega,radius")?;
     let p = &world.particles;
-    for i in 0..p.len() {
+    let mut by_id: Vec<usize> = (0..p.len()).collect();
+    by_id.sort_unstable_by_key(|&k| p.id_of(k));
+    for i in by_id {
         writeln!(
             out,
-            "{i},{:e},{:e},{:e},{:e},{:e},{:e}",
-            p.pos[i].x, p.pos[i].y, p.vel[i].x, p.vel[i].y, p.omega[i], p.radius[i]
+            "{},{:e},{:e},{:e},{:e},{:e},{:e}",
+            p.id_of(i),
+            p.pos[i].x,
+            p.pos[i].y,
+            p.vel[i].x,
+            p.vel[i].y,
+            p.omega[i],
+            p.radius[i]
         )?;
     }
     out.flush()

@@ -65,5 +65,9 @@ pub fn load_with(path: &Path) -> anyhow::Result<(World, Option<serde_json::Value
         path.display(),
         file.format
     );
-    Ok((file.world, file.experiment))
+    let mut world = file.world;
+    let n = world.particles.len();
+    world.pairs.repair(n);
+    world.particles.repair_ids();
+    Ok((world, file.experiment))
 }

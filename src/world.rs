@@ -3,15 +3,17 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::contact::{self, ContactHistory, ContactLaw, NormalLaw, TangentialLaw};
+use crate::contact::{self, ContactLaw};
 use crate::diagnostics::{Diagnosis, Failure};
 use crate::dispatch_law;
+use crate::forces::{self, PairArrays, PairState};
 use crate::integrate;
 use crate::neighbours::{self, PairList};
 use crate::particles::Particles;
 use crate::walls::{self, Wall, WallControl};
 
-/// What one candidate pair did in the last step (zero when it does not touch).
+/// What one candidate pair did in the last step (zero when it does not touch), as
+/// [`World::outcomes`] reports it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairOutcome {
     /// Force on i (on j it is the negative), N.
@@ -77,10 +79,8 @@ pub struct World {
     pub law: ContactLaw,
     /// Settings.
     pub settings: Settings,
-    /// Candidate pairs with contact history.
+    /// Candidate pairs with contact history and last forces.
     pub pairs: PairList,
-    /// Per candidate pair: what it did in the last step.
-    pub outcomes: Vec<PairOutcome>,
     /// Steps taken.
     pub step: u64,
     /// Simulation time, s.
@@ -105,6 +105,44 @@ pub struct World {
     /// time = t0 + (step − step0)·Δt (exact multiples, no accumulated rounding).
     #[serde(default)]
     clock: (u64, f64),
+    /// Torques may hold values of an earlier frictional step (cleared before a frictionless
+    /// step, which leaves them alone).
+    #[serde(skip, default = "yes")]
+    torque_stale: bool,
+    /// Scratch of the pair loop.
+    #[serde(skip)]
+    scratch: forces::Scratch,
+    /// Spatial reordering: the fraction of cross-block pairs right after the last reorder
+    /// (`None` before the first) and at the last neighbour build.
+    #[serde(default)]
+    locality: Locality,
+}
+
+/// When to reorder the particles along space (worlds of more than one block of the pair loop).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Locality {
+    /// Cross-block pair fraction right after the last reorder; `None` before the first.
+    pub after_reorder: Option<f64>,
+    /// Cross-block pair fraction at the last neighbour build.
+    pub now: f64,
+    /// Reorders so far.
+    pub reorders: u64,
+}
+
+impl Locality {
+    /// Reorder when there has been none yet, or when mixing has raised the fraction of cross
+    /// pairs well above what the last reorder achieved (1.5× plus one point: the sort costs
+    /// about one neighbour build, so it should buy a lasting gain).
+    fn due(&self) -> bool {
+        match self.after_reorder {
+            None => true,
+            Some(f0) => self.now > 1.5 * f0 + 0.01,
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl World {
@@ -123,7 +161,6 @@ impl World {
             law,
             settings,
             pairs: PairList::default(),
-            outcomes: Vec::new(),
             step: 0,
             time: 0.0,
             work_in: 0.0,
@@ -134,20 +171,41 @@ impl World {
             initial_energy: None,
             energy_scale: 0.0,
             clock: (0, 0.0),
+            torque_stale: true,
+            scratch: forces::Scratch::default(),
+            locality: Locality::default(),
         };
         world.rebuild_neighbours();
+        world.clear_forces();
         world.compute_forces();
         world
+    }
+
+    /// Zero forces and torques (stage 4 adds into them).
+    fn clear_forces(&mut self) {
+        let p = &mut self.particles;
+        p.force.iter_mut().for_each(|f| *f = DVec2::ZERO);
+        p.torque.iter_mut().for_each(|t| *t = 0.0);
+        self.torque_stale = false;
+    }
+
+    /// True when some contact law has friction: only then are there torques and spins change.
+    pub fn rotating(&self) -> bool {
+        self.law.friction.is_some() || self.walls.iter().any(|w| w.law.friction.is_some())
     }
 
     /// Advances the world by one time step Δt. The stages, in order:
     pub fn step(&mut self) -> Result<(), Diagnosis> {
         let dt = self.settings.dt;
-        // 1. First half kick: v(t+Δt/2) = v(t) + F(t)/m·Δt/2 (particles and stress walls).
-        integrate::half_kick(&mut self.particles, dt);
+        let rotation = self.rotating();
+        if !rotation && self.torque_stale {
+            self.clear_forces();
+        }
+        // 1. First half kick v(t+Δt/2) = v(t) + F(t)/m·Δt/2, and
+        // 2. drift x(t+Δt) = x(t) + v(t+Δt/2)·Δt, in one pass (which clears F for stage 4);
+        //    stress walls kick, driven walls follow their path.
+        let max_move2 = integrate::kick_drift(&mut self.particles, dt, &self.build_pos, rotation);
         self.kick_walls(dt);
-        // 2. Drift: x(t+Δt) = x(t) + v(t+Δt/2)·Δt; driven walls follow their path.
-        let max_move2 = integrate::drift(&mut self.particles, dt, &self.build_pos);
         self.move_walls(dt);
         self.time = self.time_at(self.step + 1);
         self.step += 1;
@@ -156,13 +214,14 @@ impl World {
             self.rebuild_neighbours();
         }
         // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
-        let worst_pair = self.compute_forces();
+        let flagged = self.compute_forces();
+        self.torque_stale |= rotation;
         // 5. Second half kick: v(t+Δt) = v(t+Δt/2) + F(t+Δt)/m·Δt/2.
-        integrate::half_kick(&mut self.particles, dt);
+        integrate::half_kick(&mut self.particles, dt, rotation);
         self.kick_walls(dt);
         // 6. Bookkeeping and blow-up checks.
         self.account_work(dt);
-        self.check_overlaps(worst_pair)
+        self.check_overlaps(flagged)
     }
 
     /// The time at step `step` with the current Δt, s.
@@ -265,13 +324,18 @@ impl World {
         max_move > half_skin || max_move + wall_moved > self.settings.skin
     }
 
-    /// Rebuilds the pair list and the wall candidate lists, keeping contact history.
+    /// Rebuilds the pair list and the wall candidate lists, keeping contact history. A world of
+    /// more than one block is first reordered along space when its locality has decayed
+    /// ([`Locality`]).
     pub fn rebuild_neighbours(&mut self) {
+        let reorder = self.particles.len() > forces::BLOCK && self.locality.due();
+        if reorder {
+            self.reorder_along_space();
+        }
         let p = &self.particles;
         let skin = self.settings.skin;
         let new_pairs = neighbours::candidate_pairs(&p.pos, &p.radius, skin);
         self.pairs.replace(new_pairs, p.len());
-        self.outcomes = vec![PairOutcome::default(); self.pairs.len()];
         for w in &mut self.walls {
             let candidates: Vec<u32> = (0..p.len() as u32)
                 .filter(|&i| w.distance(p.pos[i as usize]) < p.radius[i as usize] + skin)
@@ -282,51 +346,113 @@ impl World {
         self.build_pos = self.particles.pos.clone();
         self.build_wall_offsets = self.walls.iter().map(|w| w.offset).collect();
         self.neighbour_builds += 1;
+        if p.len() > forces::BLOCK {
+            self.locality.now = self.pairs.cross_block_fraction();
+            if reorder {
+                self.locality.after_reorder = Some(self.locality.now);
+                self.locality.reorders += 1;
+            }
+        }
     }
 
-    /// Stage 4: all forces. Returns the worst pair overlap `(δ/min a, pair index)`.
-    fn compute_forces(&mut self) -> (f64, usize) {
+    /// Reorders the particles along a Morton curve of cells ([`neighbours::spatial_order`]),
+    /// renumbering the pair list and the wall candidates with their history and last forces. A
+    /// pair whose ends swap order stores the force on its new first particle (the negative);
+    /// its tangential spring ξ stays as it is: ξ and the slip are measured along t = ẑ × n, and
+    /// swapping the ends flips both the slip and n, so ξ along t is the same number. The world is consistent afterwards (the next
+    /// step rebuilds the neighbour list); `rebuild_neighbours` calls it when locality decays.
+    pub fn reorder_along_space(&mut self) {
+        let p = &self.particles;
+        let a_max = p.radius.iter().cloned().fold(0.0, f64::max);
+        let order = neighbours::spatial_order(&p.pos, 2.0 * a_max + self.settings.skin);
+        self.renumber(&order);
+    }
+
+    /// Moves the particle at index `order[k]` to index k (`order` a permutation of 0..n),
+    /// renumbering pairs and wall candidates with their history and last forces.
+    pub fn renumber(&mut self, order: &[u32]) {
+        let mut new_index = vec![0u32; order.len()];
+        for (k, &old) in order.iter().enumerate() {
+            new_index[old as usize] = k as u32;
+        }
+        self.particles.permute(order);
+        let pl = &mut self.pairs;
+        let mut moved: Vec<([u32; 2], contact::ContactHistory, DVec2)> = pl
+            .pairs
+            .iter()
+            .zip(&pl.history)
+            .zip(&pl.force)
+            .map(|((&[i, j], &h), &f)| {
+                let (a, b) = (new_index[i as usize], new_index[j as usize]);
+                if a < b {
+                    ([a, b], h, f)
+                } else {
+                    ([b, a], h, -f)
+                }
+            })
+            .collect();
+        moved.sort_unstable_by_key(|m| m.0);
+        pl.pairs = moved.iter().map(|m| m.0).collect();
+        pl.history = moved.iter().map(|m| m.1).collect();
+        pl.force = moved.iter().map(|m| m.2).collect();
+        pl.repair(order.len());
+        for w in &mut self.walls {
+            let mut c: Vec<(u32, contact::ContactHistory)> = w
+                .candidates
+                .iter()
+                .map(|&c| new_index[c as usize])
+                .zip(w.history.iter().copied())
+                .collect();
+            c.sort_unstable_by_key(|c| c.0);
+            w.candidates = c.iter().map(|c| c.0).collect();
+            w.history = c.iter().map(|c| c.1).collect();
+        }
+        // Positions at the last build move with their particles (the rebuild resets them).
+        self.build_pos.clear();
+    }
+
+    /// The state of the spatial reordering (for benchmarks and tests).
+    pub fn locality(&self) -> Locality {
+        self.locality
+    }
+
+    /// Stage 4: all forces, added into the (cleared) force and torque arrays. Returns true when
+    /// the pair loop saw an overlap beyond the limit or a position that is not finite.
+    fn compute_forces(&mut self) -> bool {
         let dt = self.settings.dt;
         let law = self.law;
-        // 4a. Pair contacts, in parallel; each pair writes only its own history and outcome.
-        // 4b. Each particle's pair forces are summed in a fixed order (increasing pair index),
-        //     so the result is bit-identical for any number of threads: on one thread while
-        //     the pairs are computed, on several in one sequential pass afterwards.
-        let frictional = law.friction.is_some();
-        let one_thread = rayon::current_num_threads() == 1;
-        let worst = {
-            let p = &mut self.particles;
-            let scatter = if one_thread {
-                p.force.iter_mut().for_each(|f| *f = DVec2::ZERO);
-                p.torque.iter_mut().for_each(|t| *t = 0.0);
-                Some((&mut p.force[..], &mut p.torque[..], frictional))
-            } else {
-                None
-            };
-            let state = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
-            dispatch_law!(law, |n, t| pair_forces(
-                n,
-                t,
-                state,
-                &self.pairs.pairs,
-                &mut self.pairs.history,
-                &mut self.outcomes,
-                dt,
-                scatter
-            ))
+        // 4a. Pair contacts, block by block in parallel, in a fixed order of additions
+        //     (bit-identical for any number of threads, see `forces`).
+        let p = &mut self.particles;
+        let state = PairState {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
         };
-        if !one_thread {
-            scatter(
-                &mut self.particles,
-                &self.pairs.pairs,
-                &self.outcomes,
-                frictional,
-            );
-        }
-        // 4c. Wall contacts, wall by wall, particle by particle (few: O(√N)).
+        let arrays = PairArrays {
+            pairs: &self.pairs.pairs,
+            history: &mut self.pairs.history,
+            force: &mut self.pairs.force,
+            block_start: &self.pairs.block_start,
+        };
+        let limit = self.settings.max_overlap;
+        let scratch = &mut self.scratch;
+        let flagged = dispatch_law!(law, |n, t| forces::pair_forces(
+            n,
+            t,
+            state,
+            arrays,
+            &mut p.force,
+            &mut p.torque,
+            scratch,
+            dt,
+            limit
+        ));
+        // 4b. Wall contacts, wall by wall, particle by particle (few: O(√N)).
         for w in &mut self.walls {
             let wall_law = w.law;
-            dispatch_law!(wall_law, |n, t| wall_forces(
+            dispatch_law!(wall_law, |n, t| forces::wall_forces(
                 n,
                 t,
                 &mut self.particles,
@@ -334,7 +460,7 @@ impl World {
                 dt
             ));
         }
-        // 4d. Body force.
+        // 4c. Body force.
         let g = self.settings.gravity;
         if g != DVec2::ZERO {
             let p = &mut self.particles;
@@ -344,7 +470,7 @@ impl World {
                 .with_min_len(4096)
                 .for_each(|(f, m)| *f += *m * g);
         }
-        // 4e. Stress-controlled walls: m_w ü = p·L + F·n − γ_w u̇ (u̇ at the half step).
+        // 4d. Stress-controlled walls: m_w ü = p·L + F·n − γ_w u̇ (u̇ at the half step).
         for k in 0..self.walls.len() {
             let a = match &self.walls[k].control {
                 WallControl::Stress {
@@ -361,7 +487,36 @@ impl World {
             };
             self.walls[k].acceleration = a;
         }
-        worst
+        flagged
+    }
+
+    /// What every candidate pair did in the last force evaluation, from the stored pair forces,
+    /// the contact histories and the positions (which have not moved since): overlap, force,
+    /// normal force f^n = f·n, torques −l f_t with f_t = f·t. O(pairs), for outputs.
+    pub fn outcomes(&self) -> Vec<PairOutcome> {
+        let p = &self.particles;
+        let frictional = self.law.friction.is_some();
+        let pl = &self.pairs;
+        pl.pairs
+            .iter()
+            .zip(&pl.force)
+            .zip(&pl.history)
+            .map(|((&[i, j], &force), h)| {
+                let (i, j) = (i as usize, j as usize);
+                let Some((delta, n)) = touch(p, i, j) else {
+                    return PairOutcome::default();
+                };
+                let ft = if frictional { force.dot(n.perp()) } else { 0.0 };
+                PairOutcome {
+                    force,
+                    torque_i: -(p.radius[i] - 0.5 * delta) * ft,
+                    torque_j: -(p.radius[j] - 0.5 * delta) * ft,
+                    overlap: delta,
+                    normal: force.dot(n),
+                    sliding: frictional && h.tangential.sliding,
+                }
+            })
+            .collect()
     }
 
     fn account_work(&mut self, dt: f64) {
@@ -379,8 +534,14 @@ impl World {
         self.work_in += power * dt;
     }
 
-    fn check_overlaps(&self, (ratio, pair): (f64, usize)) -> Result<(), Diagnosis> {
+    fn check_overlaps(&self, flagged: bool) -> Result<(), Diagnosis> {
         let limit = self.settings.max_overlap;
+        let (ratio, pair) = if flagged {
+            let p = &self.particles;
+            forces::worst_pair_overlap(&p.pos, &p.radius, &self.pairs.pairs)
+        } else {
+            (0.0, 0)
+        };
         if ratio > limit {
             let [i, j] = self.pairs.pairs[pair];
             let p = &self.particles;
@@ -390,17 +551,18 @@ impl World {
             let m12 = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
             let k_load = self.law.normal.loading_stiffness();
             return Err(self.diagnosis(Failure::PairOverlap {
-                i,
-                j,
-                overlap: self.outcomes[pair].overlap,
+                i: p.id_of(a),
+                j: p.id_of(b),
+                overlap: ratio * p.radius[a].min(p.radius[b]),
                 ratio,
                 approach_speed,
                 impact_overlap: approach_speed.abs() * (m12 / k_load).sqrt(),
             }));
         }
         if ratio.is_nan() {
+            let i = self.pairs.pairs[pair][0] as usize;
             return Err(self.diagnosis(Failure::NotFinite {
-                particle: self.pairs.pairs[pair][0],
+                particle: self.particles.id_of(i),
             }));
         }
         let p = &self.particles;
@@ -410,7 +572,7 @@ impl World {
                 let a = p.radius[c as usize];
                 let approach_speed = w.velocity - p.vel[c as usize].dot(w.normal);
                 return Err(self.diagnosis(Failure::WallOverlap {
-                    particle: c,
+                    particle: p.id_of(c as usize),
                     wall: w.name.clone(),
                     overlap: ratio * a,
                     ratio,
@@ -443,7 +605,9 @@ impl World {
         if let Some(i) = (0..p.len())
             .find(|&i| !(p.pos[i].is_finite() && p.vel[i].is_finite() && p.omega[i].is_finite()))
         {
-            return Err(self.diagnosis(Failure::NotFinite { particle: i as u32 }));
+            return Err(self.diagnosis(Failure::NotFinite {
+                particle: p.id_of(i),
+            }));
         }
         let e = self.energies();
         let total = e.total();
@@ -470,7 +634,7 @@ impl World {
         let p = &self.particles;
         let mut elastic = 0.0;
         let kt = self.law.friction.map_or(0.0, |f| f.kt);
-        for (k, o) in self.outcomes.iter().enumerate() {
+        for (k, o) in self.outcomes().iter().enumerate() {
             if o.overlap > 0.0 {
                 let [i, j] = self.pairs.pairs[k];
                 let a12 = contact::reduced_radius(p.radius[i as usize], p.radius[j as usize]);
@@ -513,7 +677,12 @@ impl World {
 
     /// Number of touching pairs (δ > 0).
     pub fn contact_count(&self) -> usize {
-        self.outcomes.iter().filter(|o| o.overlap > 0.0).count()
+        let p = &self.particles;
+        self.pairs
+            .pairs
+            .iter()
+            .filter(|&&[i, j]| touch(p, i as usize, j as usize).is_some())
+            .count()
     }
 
     /// Number of touching particle–wall contacts.
@@ -531,186 +700,21 @@ impl World {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-/// Particle state read by the pair loop: positions, velocities, spins, radii.
-type PairState<'a> = (&'a [DVec2], &'a [DVec2], &'a [f64], &'a [f64]);
-/// Force and torque arrays to add each pair into as it is computed (one thread), and whether
-/// torques are summed (frictional law).
-type Scatter<'a> = Option<(&'a mut [DVec2], &'a mut [f64], bool)>;
-
-#[allow(clippy::too_many_arguments)]
-fn pair_forces<N: NormalLaw, T: TangentialLaw>(
-    normal: &N,
-    tangential: &T,
-    (pos, vel, omega, radius): PairState<'_>,
-    pairs: &[[u32; 2]],
-    history: &mut [ContactHistory],
-    outcomes: &mut [PairOutcome],
-    dt: f64,
-    scatter: Scatter<'_>,
-) -> (f64, usize) {
-    let contact =
-        |(k, ((&[i, j], h), o)): (usize, ((&[u32; 2], &mut ContactHistory), &mut PairOutcome))| {
-            let (i, j) = (i as usize, j as usize);
-            let d = pos[i] - pos[j];
-            let (ai, aj) = (radius[i], radius[j]);
-            let reach = ai + aj;
-            let dist2 = d.length_squared();
-            if !(dist2 < reach * reach) {
-                // Not touching (or NaN): the contact and its history end here.
-                if dist2.is_nan() {
-                    return (f64::NAN, k);
-                }
-                *h = ContactHistory::default();
-                *o = PairOutcome::default();
-                return (0.0, k);
-            }
-            let dist = dist2.sqrt();
-            let n = if dist > 0.0 { d / dist } else { DVec2::X };
-            let delta = reach - dist;
-            // Lever arms to the middle of the overlap: one contact point for both bodies.
-            let (li, lj) = (ai - 0.5 * delta, aj - 0.5 * delta);
-            let c = contact::resolve(
-                normal,
-                tangential,
-                delta,
-                n,
-                vel[i] - vel[j],
-                omega[i],
-                omega[j],
-                li,
-                lj,
-                contact::reduced_radius(ai, aj),
-                dt,
-                h,
-            );
-            *o = PairOutcome {
-                force: c.force,
-                torque_i: c.torque_i,
-                torque_j: c.torque_j,
-                overlap: delta,
-                normal: c.normal,
-                sliding: c.sliding,
-            };
-            (delta / ai.min(aj), k)
-        };
-    // One thread: a plain loop (no scheduling cost); more: rayon. Each pair writes only its
-    // own slots and the reduction picks the same maximum either way, so results are identical.
-    if let Some((force, torque, frictional)) = scatter {
-        // The same additions, in the same order, as `scatter` (zero outcomes included, so even
-        // the signs of zeros agree).
-        let mut worst = (0.0, 0);
-        for (k, ((pair, h), o)) in pairs
-            .iter()
-            .zip(history.iter_mut())
-            .zip(outcomes.iter_mut())
-            .enumerate()
-        {
-            worst = worst_of(worst, contact((k, ((pair, &mut *h), &mut *o))));
-            let (i, j) = (pair[0] as usize, pair[1] as usize);
-            force[i] += o.force;
-            force[j] -= o.force;
-            if frictional {
-                torque[i] += o.torque_i;
-                torque[j] += o.torque_j;
-            }
-        }
-        worst
+/// Overlap δ and normal n (from j to i) of pair (i, j) when it touches: the same arithmetic as
+/// the pair loop, so both agree on which pairs touch (NaN: not touching).
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn touch(p: &Particles, i: usize, j: usize) -> Option<(f64, DVec2)> {
+    let d = p.pos[i] - p.pos[j];
+    let reach = p.radius[i] + p.radius[j];
+    let dist2 = d.length_squared();
+    if !(dist2 < reach * reach) {
+        return None;
+    }
+    let dist = dist2.sqrt();
+    let n = if dist > 0.0 {
+        d * (1.0 / dist)
     } else {
-        pairs
-            .par_iter()
-            .zip(history.par_iter_mut())
-            .zip(outcomes.par_iter_mut())
-            .enumerate()
-            .with_min_len(1024)
-            .map(contact)
-            .reduce(|| (0.0, 0), worst_of)
-    }
-}
-
-/// The worse of two (overlap ratio, pair) candidates: NaN first, then the larger ratio, ties
-/// to the lower index (deterministic whatever the order of reduction).
-fn worst_of(a: (f64, usize), b: (f64, usize)) -> (f64, usize) {
-    if a.0.is_nan() {
-        a
-    } else if b.0.is_nan() || b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
-        b
-    } else {
-        a
-    }
-}
-
-/// The pair forces added to the particles in pair order: the same additions, in the same order,
-/// as the one-thread loop (a sequential pass: cheaper than a per-particle gather through the
-/// CSR index, measured: `dem bench --n 1950,50000 --threads 2`).
-fn scatter(p: &mut Particles, pairs: &[[u32; 2]], outcomes: &[PairOutcome], frictional: bool) {
-    let (force, torque) = (&mut p.force, &mut p.torque);
-    force.iter_mut().for_each(|f| *f = DVec2::ZERO);
-    torque.iter_mut().for_each(|t| *t = 0.0);
-    for (&[i, j], o) in pairs.iter().zip(outcomes) {
-        let (i, j) = (i as usize, j as usize);
-        force[i] += o.force;
-        force[j] -= o.force;
-        if frictional {
-            torque[i] += o.torque_i;
-            torque[j] += o.torque_j;
-        }
-    }
-}
-
-fn wall_forces<N: NormalLaw, T: TangentialLaw>(
-    normal: &N,
-    tangential: &T,
-    p: &mut Particles,
-    w: &mut Wall,
-    dt: f64,
-) {
-    let n = w.normal;
-    let v_wall = w.velocity * n;
-    let plane = w.origin.dot(n) + w.offset;
-    let mut total = DVec2::ZERO;
-    let mut virial = [0.0; 3];
-    let mut worst = (0.0, 0);
-    for (&c, h) in w.candidates.iter().zip(w.history.iter_mut()) {
-        let ci = c;
-        let c = c as usize;
-        let a = p.radius[c];
-        let dist = p.pos[c].dot(n) - plane;
-        let delta = a - dist;
-        if !(delta > 0.0) {
-            if delta.is_nan() {
-                worst = (f64::NAN, ci);
-            }
-            *h = ContactHistory::default();
-            continue;
-        }
-        if delta / a > worst.0 {
-            worst = (delta / a, ci);
-        }
-        // The wall as a body of infinite mass and radius: a12 = 2a, contact point on the wall.
-        let out = contact::resolve(
-            normal,
-            tangential,
-            delta,
-            n,
-            p.vel[c] - v_wall,
-            p.omega[c],
-            0.0,
-            dist,
-            0.0,
-            2.0 * a,
-            dt,
-            h,
-        );
-        p.force[c] += out.force;
-        p.torque[c] += out.torque_i;
-        total -= out.force;
-        let l = dist * n; // r_p − c
-        virial[0] += l.x * out.force.x;
-        virial[1] += l.y * out.force.y;
-        virial[2] += 0.5 * (l.x * out.force.y + l.y * out.force.x);
-    }
-    w.force = total;
-    w.virial = virial;
-    w.worst_overlap = worst;
+        DVec2::X
+    };
+    Some((reach - dist, n))
 }

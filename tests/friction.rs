@@ -147,7 +147,7 @@ fn oblique_frictional_collision_conserves_linear_and_angular_momentum() {
     for _ in 0..100_000 {
         w.step().unwrap();
         touched |= w
-            .outcomes
+            .outcomes()
             .first()
             .is_some_and(|o| o.overlap > 0.0 && o.torque_i != 0.0);
     }

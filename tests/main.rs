@@ -11,6 +11,7 @@ mod determinism;
 mod energy;
 mod fields;
 mod friction;
+mod locality;
 mod luding_law;
 mod neighbour_search;
 #[cfg(feature = "recording")]

@@ -48,7 +48,7 @@ fn the_verlet_list_sees_every_contact_a_fresh_search_would() {
             .pairs
             .pairs
             .iter()
-            .zip(&w.outcomes)
+            .zip(&w.outcomes())
             .filter(|(_, o)| o.overlap > 0.0)
             .map(|(p, _)| *p)
             .collect();

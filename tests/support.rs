@@ -75,7 +75,7 @@ pub fn collide(world: &mut World) -> (f64, f64, f64) {
     let mut max_overlap: f64 = 0.0;
     for _ in 0..100_000_000u64 {
         world.step().expect("collision runs");
-        let delta = world.outcomes.first().map_or(0.0, |o| o.overlap);
+        let delta = world.outcomes().first().map_or(0.0, |o| o.overlap);
         match (t_start, delta > 0.0) {
             (None, true) => t_start = Some(world.time - world.settings.dt),
             (Some(t0), false) => {

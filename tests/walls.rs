@@ -137,7 +137,7 @@ fn contact_history_is_created_at_first_touch_and_deleted_when_the_overlap_return
     let mut was_touching = false;
     for _ in 0..20_000 {
         w.step().unwrap();
-        let touching = w.outcomes[0].overlap > 0.0;
+        let touching = w.outcomes()[0].overlap > 0.0;
         if touching {
             assert!(w.pairs.history[0].delta_max > 0.0);
             was_touching = true;

@@ -20,6 +20,13 @@ pub struct NormalForce {
 /// A normal force law. `delta_max` is the per-contact history variable (δmax); laws without
 /// history ignore it.
 pub trait NormalLaw: Sync + Send {
+    /// False for laws without per-contact history (δmax): the pair loop then never touches it.
+    const HISTORY: bool;
+
+    /// Whether [`NormalLaw::force`] uses the reduced radius `a12` (the pair loop computes it,
+    /// a division, only then).
+    fn needs_a12(&self) -> bool;
+
     /// Force for overlap `delta > 0` (m) and normal approach speed `vn = dδ/dt` (m/s), for a
     /// contact with reduced radius `a12 = 2 a_i a_j/(a_i + a_j)` (m, `2a` for a wall).
     fn force(&self, delta: f64, vn: f64, a12: f64, delta_max: &mut f64) -> NormalForce;
@@ -45,6 +52,13 @@ pub struct LinearNormal {
 }
 
 impl NormalLaw for LinearNormal {
+    const HISTORY: bool = false;
+
+    #[inline(always)]
+    fn needs_a12(&self) -> bool {
+        false
+    }
+
     #[inline(always)]
     fn force(&self, delta: f64, vn: f64, _a12: f64, _delta_max: &mut f64) -> NormalForce {
         NormalForce {
@@ -103,6 +117,8 @@ pub struct LudingNormal {
     dstar_per_a12: f64,
     /// 1 − k1/k̂2: δ0/δmax for the constant k2 (no φf, or δmax at δ*max). Derived.
     plastic_fraction: f64,
+    /// (k̂2 + kc)/(k̂2 − k1): δmax/δ on the adhesive branch with constant k2. Derived.
+    adhesive_ratio: f64,
 }
 
 /// The parameters of [`LudingNormal`] as stored (restart files): the derived constants are
@@ -150,6 +166,7 @@ impl LudingNormal {
             phi_f,
             dstar_per_a12,
             plastic_fraction: 1.0 - k1 / k2,
+            adhesive_ratio: (k2 + kc) / (k2 - k1),
         }
     }
 
@@ -169,15 +186,18 @@ impl LudingNormal {
     }
 
     /// The hysteretic force f^hys (without dashpot) and the updated δmax, for overlap `delta`.
-    /// This is the state machine of §2.2 / pseudo-code §2.8.
+    /// This is the state machine of §2.2 / pseudo-code §2.8. `a12` is read only with φf set.
     #[inline(always)]
     pub fn hysteretic(&self, delta: f64, a12: f64, delta_max: &mut f64) -> f64 {
+        if self.phi_f.is_none() {
+            return self.hysteretic_constant_k2(delta, delta_max);
+        }
         let delta_star = self.delta_star(a12);
         // Virgin loading: the overlap passes anything reached before (capped at δ*max).
         if delta > *delta_max {
             *delta_max = delta.min(delta_star);
         }
-        let (k2, delta0) = if self.phi_f.is_none() || *delta_max >= delta_star {
+        let (k2, delta0) = if *delta_max >= delta_star {
             (self.k2, self.plastic_fraction * *delta_max)
         } else {
             let k2 = self.k2_of(*delta_max, delta_star);
@@ -190,6 +210,22 @@ impl LudingNormal {
         }
         // Adhesive branch: rewrite δmax so the k2 line passes through (δ, −kc δ).
         *delta_max = self.adhesive_delta_max(delta, delta_star);
+        f_adhesive
+    }
+
+    /// [`LudingNormal::hysteretic`] for the paper's constant k2 (no φf): the same state machine
+    /// with nothing capped and the adhesive root linear, δmax = (k2 + kc)/(k2 − k1)·δ (§2.4).
+    #[inline(always)]
+    fn hysteretic_constant_k2(&self, delta: f64, delta_max: &mut f64) -> f64 {
+        if delta > *delta_max {
+            *delta_max = delta;
+        }
+        let f = self.k2 * (delta - self.plastic_fraction * *delta_max);
+        let f_adhesive = -self.kc * delta;
+        if f >= f_adhesive {
+            return f;
+        }
+        *delta_max = self.adhesive_ratio * delta;
         f_adhesive
     }
 
@@ -208,6 +244,14 @@ impl LudingNormal {
 }
 
 impl NormalLaw for LudingNormal {
+    const HISTORY: bool = true;
+
+    /// Only k2(δmax) with φf depends on a12; the paper's constant k2 does not.
+    #[inline(always)]
+    fn needs_a12(&self) -> bool {
+        self.phi_f.is_some()
+    }
+
     #[inline(always)]
     fn force(&self, delta: f64, vn: f64, a12: f64, delta_max: &mut f64) -> NormalForce {
         let f_hys = self.hysteretic(delta, a12, delta_max);

@@ -68,7 +68,7 @@ impl Logger {
         world: &World,
         display: Display,
     ) -> anyhow::Result<Self> {
-        let radius = world.particles.radius.clone();
+        let radius = world.particles.by_id(&world.particles.radius);
         rec.log_static(
             "scenario",
             &TextDocument::new(document).with_media_type(rerun::MediaType::markdown()),

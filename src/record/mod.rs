@@ -167,13 +167,13 @@ impl Snapshot {
         SNAPSHOTS.fetch_add(1, Ordering::Relaxed);
         let p = &w.particles;
         let contacts = w
-            .outcomes
+            .outcomes()
             .iter()
             .zip(&w.pairs.pairs)
             .filter(|(o, _)| o.overlap > 0.0)
             .map(|(o, &[i, j])| ContactSnap {
-                i,
-                j,
+                i: p.id_of(i as usize),
+                j: p.id_of(j as usize),
                 normal: o.normal as f32,
                 sliding: o.sliding,
             })
@@ -193,9 +193,10 @@ impl Snapshot {
             step: w.step,
             time: w.time,
             context: *context,
-            pos: p.pos.clone(),
-            angle: p.angle.clone(),
-            omega: p.omega.clone(),
+            // By id: the instances of a recording keep their identity when the world reorders.
+            pos: p.by_id(&p.pos),
+            angle: p.by_id(&p.angle),
+            omega: p.by_id(&p.omega),
             coordination: 2.0 * contacts.len() as f64 / p.len().max(1) as f64,
             contacts,
             walls,

@@ -137,7 +137,7 @@ pub fn collide(mut w: World, max_time: f64) -> Collision {
     while w.time < max_time {
         w.step().expect("the study's collisions are stable");
         let d = overlap(&w);
-        if let Some(o) = w.outcomes.first() {
+        if let Some(o) = w.outcomes().first() {
             f_min = f_min.min(o.normal);
         }
         let cross = |(t0, d0): (f64, f64), (t1, d1): (f64, f64)| t0 + (t1 - t0) * d0 / (d0 - d1);

@@ -175,13 +175,13 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
             break;
         }
         let r = &w.particles.radius;
-        for (o, &[i, j]) in w.outcomes.iter().zip(&w.pairs.pairs) {
+        for (o, &[i, j]) in w.outcomes().iter().zip(&w.pairs.pairs) {
             max_overlap = max_overlap.max(o.overlap / r[i as usize].min(r[j as usize]));
         }
         let z = crate::fields::coordination(
             w.particles.len(),
             &w.pairs.pairs,
-            w.outcomes.iter().map(|o| o.overlap),
+            w.outcomes().iter().map(|o| o.overlap),
         );
         zmax = zmax.max(z.into_iter().max().unwrap_or(0));
         if w.step >= s.steps {

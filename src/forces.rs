@@ -1,0 +1,335 @@
+//! Stage 4 of the step: contact forces. The pair loop runs over blocks of particles, in parallel,
+//! with a summation order that does not depend on the number of threads; then the walls.
+//!
+//! # The pair loop and its fixed order of additions
+//! Particles are split into blocks of [`BLOCK`] consecutive indices; the pairs (sorted by i) of
+//! block b are those whose i lies in it. One task per block computes its pairs in pair order and
+//! adds each force to i at once, and to j at once when j is in the same block. A pair whose j is
+//! in a later block (a *cross* pair) leaves its share for j in the block's deferred list, and one
+//! sequential pass adds the deferred lists, block by block, after the loop. So every particle's
+//! force is the same sequence of additions — its own block's pairs in pair order, then the
+//! deferred shares in block and pair order — on one thread or many: results are bit-identical
+//! for any thread count. Blocks write disjoint slices of the force arrays, so no locks and no
+//! atomics are needed; the deferred pass costs as many additions as there are cross pairs, a few
+//! per cent once the particles are ordered in space ([`crate::neighbours::spatial_order`]).
+//!
+//! # What the loop stores
+//! Per pair only the force on i and the contact history; everything else a user looks at
+//! (overlap, normal force, torques) follows from them and the positions
+//! ([`crate::world::World::outcomes`]). A frictionless law leaves torques and the tangential
+//! history alone, a law without history (linear) never writes history: each scene pays for the
+//! parts it uses (the law is a type parameter, see [`crate::dispatch_law`]).
+
+// `!(a < b)` on purpose: a NaN takes the not-touching branch, where it is flagged.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use crate::contact::{self, ContactHistory, NormalLaw, TangentialLaw};
+use crate::particles::Particles;
+use crate::walls::Wall;
+
+/// Particles per block of the pair loop. Fixed (never derived from the thread count), so the
+/// order of additions is too. 2048 disks (≈ 130 kB of the state the loop reads) fit in L2.
+pub const BLOCK: usize = 2048;
+
+/// The share of a cross pair for its j, added after the parallel loop.
+#[derive(Clone, Copy, Debug)]
+pub struct Deferred {
+    /// Particle j.
+    pub j: u32,
+    /// Force on j (the negative of the force on i), N.
+    pub force: DVec2,
+    /// Torque on j, N m.
+    pub torque: f64,
+}
+
+/// Scratch of the pair loop kept between steps (so no step allocates): one deferred list per
+/// block.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    deferred: Vec<Vec<Deferred>>,
+}
+
+/// Particle state read by the pair loop.
+#[derive(Clone, Copy)]
+pub struct PairState<'a> {
+    /// Positions, m.
+    pub pos: &'a [DVec2],
+    /// Velocities (half-step), m/s.
+    pub vel: &'a [DVec2],
+    /// Angular velocities (half-step), rad/s.
+    pub omega: &'a [f64],
+    /// Radii, m.
+    pub radius: &'a [f64],
+}
+
+/// The per-pair arrays of the pair list, with the block partition.
+pub struct PairArrays<'a> {
+    /// (i, j), sorted.
+    pub pairs: &'a [[u32; 2]],
+    /// Contact history per pair.
+    pub history: &'a mut [ContactHistory],
+    /// Force on i per pair, N.
+    pub force: &'a mut [DVec2],
+    /// Pair ranges of the blocks.
+    pub block_start: &'a [usize],
+}
+
+/// All pair forces added to `force`/`torque` (zero on entry; torques only with friction), the
+/// deferred shares included. Returns true when some pair overlaps by more than `overlap_limit`·min(a_i, a_j)
+/// or has a position that is not finite: the caller then looks for the worst pair.
+#[allow(clippy::too_many_arguments)]
+pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
+    normal: &N,
+    tangential: &T,
+    state: PairState<'_>,
+    arrays: PairArrays<'_>,
+    force: &mut [DVec2],
+    torque: &mut [f64],
+    scratch: &mut Scratch,
+    dt: f64,
+    overlap_limit: f64,
+) -> bool {
+    let blocks = arrays.block_start.len() - 1;
+    scratch.deferred.resize_with(blocks, Vec::new);
+    // Split every array at the block boundaries: each task gets its own slices.
+    let mut tasks = Vec::with_capacity(blocks);
+    let (mut hist, mut pf) = (arrays.history, arrays.force);
+    let mut f_rest: &mut [DVec2] = &mut *force;
+    let mut t_rest: &mut [f64] = if T::ACTIVE { &mut *torque } else { &mut [] };
+    for (b, deferred) in scratch.deferred.iter_mut().enumerate() {
+        let (lo, hi) = (arrays.block_start[b], arrays.block_start[b + 1]);
+        let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(hi - lo);
+        let (p, p_rest) = std::mem::take(&mut pf).split_at_mut(hi - lo);
+        hist = h_rest;
+        pf = p_rest;
+        let n_f = BLOCK.min(f_rest.len());
+        let (f, f_next) = std::mem::take(&mut f_rest).split_at_mut(n_f);
+        f_rest = f_next;
+        let n_t = BLOCK.min(t_rest.len());
+        let (t, t_next) = std::mem::take(&mut t_rest).split_at_mut(n_t);
+        t_rest = t_next;
+        deferred.clear();
+        tasks.push(Block {
+            first: b * BLOCK,
+            pairs: &arrays.pairs[lo..hi],
+            history: h,
+            pair_force: p,
+            force: f,
+            torque: t,
+            deferred,
+        });
+    }
+    let run = |b: Block<'_>| b.run(normal, tangential, state, dt, overlap_limit);
+    let flagged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
+        tasks.into_iter().map(run).fold(false, |a, b| a | b)
+    } else {
+        tasks
+            .into_par_iter()
+            .map(run)
+            .reduce(|| false, |a, b| a | b)
+    };
+    // The deferred shares, block by block, in pair order.
+    add_deferred(scratch, force, torque, T::ACTIVE);
+    flagged
+}
+
+/// Adds the deferred shares of the last pair loop to `force`/`torque`, block by block in pair
+/// order (the fixed order of the module doc).
+pub fn add_deferred(scratch: &Scratch, force: &mut [DVec2], torque: &mut [f64], frictional: bool) {
+    for list in &scratch.deferred {
+        for d in list {
+            force[d.j as usize] += d.force;
+            if frictional {
+                torque[d.j as usize] += d.torque;
+            }
+        }
+    }
+}
+
+/// One block's share of the pair loop.
+struct Block<'a> {
+    first: usize,
+    pairs: &'a [[u32; 2]],
+    history: &'a mut [ContactHistory],
+    pair_force: &'a mut [DVec2],
+    force: &'a mut [DVec2],
+    torque: &'a mut [f64],
+    deferred: &'a mut Vec<Deferred>,
+}
+
+impl Block<'_> {
+    #[inline(always)]
+    fn run<N: NormalLaw, T: TangentialLaw>(
+        self,
+        normal: &N,
+        tangential: &T,
+        state: PairState<'_>,
+        dt: f64,
+        overlap_limit: f64,
+    ) -> bool {
+        let n = state.pos.len();
+        // Slices of one length: one bounds check per index serves all four arrays.
+        let (pos, vel, omega, radius) = (
+            &state.pos[..n],
+            &state.vel[..n],
+            &state.omega[..n],
+            &state.radius[..n],
+        );
+        let (first, end) = (self.first, self.first + self.force.len());
+        let (force, torque) = (self.force, self.torque);
+        let mut flagged = false;
+        for ((&[i, j], h), pf) in self
+            .pairs
+            .iter()
+            .zip(self.history.iter_mut())
+            .zip(self.pair_force.iter_mut())
+        {
+            let (i, j) = (i as usize, j as usize);
+            let d = pos[i] - pos[j];
+            let (ai, aj) = (radius[i], radius[j]);
+            let reach = ai + aj;
+            let dist2 = d.length_squared();
+            if !(dist2 < reach * reach) {
+                // Not touching (or NaN): the contact and its history end here.
+                flagged |= dist2.is_nan();
+                if N::HISTORY || T::ACTIVE {
+                    *h = ContactHistory::default();
+                }
+                *pf = DVec2::ZERO;
+                continue;
+            }
+            let dist = dist2.sqrt();
+            let normal_dir = if dist > 0.0 {
+                d * (1.0 / dist)
+            } else {
+                DVec2::X
+            };
+            let delta = reach - dist;
+            flagged |= delta > overlap_limit * ai.min(aj);
+            let a12 = if normal.needs_a12() {
+                contact::reduced_radius(ai, aj)
+            } else {
+                0.0
+            };
+            // Lever arms to the middle of the overlap: one contact point for both bodies.
+            let (li, lj) = (ai - 0.5 * delta, aj - 0.5 * delta);
+            let c = contact::resolve(
+                normal,
+                tangential,
+                delta,
+                normal_dir,
+                vel[i] - vel[j],
+                omega[i],
+                omega[j],
+                li,
+                lj,
+                a12,
+                dt,
+                h,
+            );
+            *pf = c.force;
+            force[i - first] += c.force;
+            if T::ACTIVE {
+                torque[i - first] += c.torque_i;
+            }
+            if j < end {
+                force[j - first] -= c.force;
+                if T::ACTIVE {
+                    torque[j - first] += c.torque_j;
+                }
+            } else {
+                self.deferred.push(Deferred {
+                    j: j as u32,
+                    force: -c.force,
+                    torque: c.torque_j,
+                });
+            }
+        }
+        flagged
+    }
+}
+
+/// The deepest pair overlap `(δ/min(a_i, a_j), pair)`: NaN first, then the largest ratio, ties
+/// to the lower pair index. O(pairs): called only when the pair loop flagged something.
+pub fn worst_pair_overlap(pos: &[DVec2], radius: &[f64], pairs: &[[u32; 2]]) -> (f64, usize) {
+    let mut worst = (0.0, 0);
+    for (k, &[i, j]) in pairs.iter().enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        let reach = radius[i] + radius[j];
+        let dist2 = (pos[i] - pos[j]).length_squared();
+        if dist2.is_nan() {
+            return (f64::NAN, k);
+        }
+        if dist2 < reach * reach {
+            let ratio = (reach - dist2.sqrt()) / radius[i].min(radius[j]);
+            if ratio > worst.0 {
+                worst = (ratio, k);
+            }
+        }
+    }
+    worst
+}
+
+/// The contacts of wall `w` with the particles: forces into `p.force`/`p.torque`, the wall's
+/// force, virial and deepest overlap into `w`.
+pub fn wall_forces<N: NormalLaw, T: TangentialLaw>(
+    normal: &N,
+    tangential: &T,
+    p: &mut Particles,
+    w: &mut Wall,
+    dt: f64,
+) {
+    let n = w.normal;
+    let v_wall = w.velocity * n;
+    let plane = w.origin.dot(n) + w.offset;
+    let mut total = DVec2::ZERO;
+    let mut virial = [0.0; 3];
+    let mut worst = (0.0, 0);
+    for (&c, h) in w.candidates.iter().zip(w.history.iter_mut()) {
+        let ci = c;
+        let c = c as usize;
+        let a = p.radius[c];
+        let dist = p.pos[c].dot(n) - plane;
+        let delta = a - dist;
+        if !(delta > 0.0) {
+            if delta.is_nan() {
+                worst = (f64::NAN, ci);
+            }
+            *h = ContactHistory::default();
+            continue;
+        }
+        if delta / a > worst.0 {
+            worst = (delta / a, ci);
+        }
+        // The wall as a body of infinite mass and radius: a12 = 2a, contact point on the wall.
+        let out = contact::resolve(
+            normal,
+            tangential,
+            delta,
+            n,
+            p.vel[c] - v_wall,
+            p.omega[c],
+            0.0,
+            dist,
+            0.0,
+            2.0 * a,
+            dt,
+            h,
+        );
+        p.force[c] += out.force;
+        if T::ACTIVE {
+            p.torque[c] += out.torque_i;
+        }
+        total -= out.force;
+        let l = dist * n; // r_p − c
+        virial[0] += l.x * out.force.x;
+        virial[1] += l.y * out.force.y;
+        virial[2] += 0.5 * (l.x * out.force.y + l.y * out.force.x);
+    }
+    w.force = total;
+    w.virial = virial;
+    w.worst_overlap = worst;
+}
