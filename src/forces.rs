@@ -202,13 +202,11 @@ impl Block<'_> {
                 continue;
             }
             let dist = dist2.sqrt();
-            let normal_dir = if dist > 0.0 {
-                d * (1.0 / dist)
-            } else {
-                DVec2::X
-            };
+            // Coincident centres (dist = 0) get n = 0, no force: their overlap a_i + a_j is
+            // beyond any allowed limit (max_overlap ≤ 1), so the step is flagged and stops.
+            let normal_dir = d * (1.0 / fast_max(dist, f64::MIN_POSITIVE));
             let delta = reach - dist;
-            flagged |= delta > overlap_limit * ai.min(aj);
+            flagged |= delta > overlap_limit * fast_min(ai, aj);
             let a12 = if normal.needs_a12() {
                 contact::reduced_radius(ai, aj)
             } else {
@@ -249,6 +247,26 @@ impl Block<'_> {
             }
         }
         flagged
+    }
+}
+
+/// min without NaN handling (one instruction; the operands here are finite radii).
+#[inline(always)]
+fn fast_min(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// max without NaN handling (one instruction).
+#[inline(always)]
+fn fast_max(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 

@@ -17,11 +17,22 @@ const MIN_LEN: usize = 4096;
 /// are cleared in the same pass for stage 4 to add into. Returns the largest squared distance
 /// of a particle from its position in `reference` (the last neighbour build), or ∞ when the
 /// reference does not cover every particle. The same operations as a separate kick and drift,
-/// so the result is identical; only the memory traffic is less.
-pub fn kick_drift(p: &mut Particles, dt: f64, reference: &[DVec2], rotation: bool) -> f64 {
+/// so the result is identical; only the memory traffic is less. `kicks` = 2 applies the previous
+/// step's second half kick first (the same addition, in the same pass).
+pub fn kick_drift(
+    p: &mut Particles,
+    dt: f64,
+    reference: &[DVec2],
+    rotation: bool,
+    kicks: u32,
+) -> f64 {
     let h = 0.5 * dt;
     let move2 = |((((x, v), f), im), r): Translate<'_>| {
-        *v += *f * (im * h);
+        let dv = *f * (im * h);
+        if kicks == 2 {
+            *v += dv;
+        }
+        *v += dv;
         *f = DVec2::ZERO;
         *x += *v * dt;
         (*x - *r).length_squared()
@@ -37,7 +48,11 @@ pub fn kick_drift(p: &mut Particles, dt: f64, reference: &[DVec2], rotation: boo
     let angle = |(a, w): (&mut f64, &f64)| *a += w * dt;
     if rotation {
         let spin = |(((w, t), ii), a): (((&mut f64, &mut f64), &f64), &mut f64)| {
-            *w += *t * ii * h;
+            let dw = *t * ii * h;
+            if kicks == 2 {
+                *w += dw;
+            }
+            *w += dw;
             *t = 0.0;
             *a += *w * dt;
         };

@@ -194,17 +194,27 @@ impl World {
         self.law.friction.is_some() || self.walls.iter().any(|w| w.law.friction.is_some())
     }
 
-    /// Advances the world by one time step Δt. The stages, in order:
+    /// Advances the world by one time step Δt.
     pub fn step(&mut self) -> Result<(), Diagnosis> {
+        self.advance(false, false)
+    }
+
+    /// One step. The stages, in order (`kick_pending`: the second half kick of the previous
+    /// step is still to be applied, and is, in the first pass; `defer_kick`: leave this step's
+    /// second half kick of the particles to the next one; see [`World::run`]):
+    fn advance(&mut self, kick_pending: bool, defer_kick: bool) -> Result<(), Diagnosis> {
         let dt = self.settings.dt;
         let rotation = self.rotating();
         if !rotation && self.torque_stale {
-            self.clear_forces();
+            self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
+            self.torque_stale = false;
         }
         // 1. First half kick v(t+Δt/2) = v(t) + F(t)/m·Δt/2, and
         // 2. drift x(t+Δt) = x(t) + v(t+Δt/2)·Δt, in one pass (which clears F for stage 4);
         //    stress walls kick, driven walls follow their path.
-        let max_move2 = integrate::kick_drift(&mut self.particles, dt, &self.build_pos, rotation);
+        let kicks = if kick_pending { 2 } else { 1 };
+        let max_move2 =
+            integrate::kick_drift(&mut self.particles, dt, &self.build_pos, rotation, kicks);
         self.kick_walls(dt);
         self.move_walls(dt);
         self.time = self.time_at(self.step + 1);
@@ -217,11 +227,17 @@ impl World {
         let flagged = self.compute_forces();
         self.torque_stale |= rotation;
         // 5. Second half kick: v(t+Δt) = v(t+Δt/2) + F(t+Δt)/m·Δt/2.
-        integrate::half_kick(&mut self.particles, dt, rotation);
+        if !defer_kick {
+            integrate::half_kick(&mut self.particles, dt, rotation);
+        }
         self.kick_walls(dt);
-        // 6. Bookkeeping and blow-up checks.
+        // 6. Bookkeeping and blow-up checks (a run that stops has full-step velocities).
         self.account_work(dt);
-        self.check_overlaps(flagged)
+        let checked = self.check_overlaps(flagged);
+        if checked.is_err() && defer_kick {
+            integrate::half_kick(&mut self.particles, dt, rotation);
+        }
+        checked
     }
 
     /// The time at step `step` with the current Δt, s.
@@ -236,10 +252,13 @@ impl World {
         self.settings.dt = dt;
     }
 
-    /// Runs `steps` steps, stopping at the first failure.
+    /// Runs `steps` steps, stopping at the first failure. Bit-identical to calling
+    /// [`World::step`] `steps` times; inside the run the second half kick of each step and the
+    /// first of the next are applied in one pass over the particles (the same two additions,
+    /// one pass of memory traffic less).
     pub fn run(&mut self, steps: u64) -> Result<(), Diagnosis> {
-        for _ in 0..steps {
-            self.step()?;
+        for k in 0..steps {
+            self.advance(k > 0, k + 1 < steps)?;
         }
         Ok(())
     }
@@ -711,10 +730,6 @@ fn touch(p: &Particles, i: usize, j: usize) -> Option<(f64, DVec2)> {
         return None;
     }
     let dist = dist2.sqrt();
-    let n = if dist > 0.0 {
-        d * (1.0 / dist)
-    } else {
-        DVec2::X
-    };
+    let n = d * (1.0 / dist.max(f64::MIN_POSITIVE));
     Some((reach - dist, n))
 }

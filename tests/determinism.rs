@@ -82,3 +82,16 @@ fn one_and_two_threads_give_bit_identical_results() {
     assert!(bits(&a) == bits(&b), "1 and 2 threads differ");
     assert_eq!(a.pairs.history, b.pairs.history);
 }
+
+#[test]
+fn a_run_of_many_steps_equals_as_many_single_steps_bit_for_bit() {
+    // `World::run` applies one step's second half kick and the next one's first in one pass.
+    let mut a = scene();
+    let mut b = a.clone();
+    a.run(300).unwrap();
+    for _ in 0..300 {
+        b.step().unwrap();
+    }
+    let bits = crate::support::state_bits;
+    assert!(bits(&a) == bits(&b), "run(300) and 300 × step() differ");
+}

@@ -314,8 +314,16 @@ fn long_recorded_run(dir: &Path) -> (std::process::Child, PathBuf) {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    // Wait until the file holds some frames of particles (the SDK writes in batches, so the
+    // size alone can be reached by the static data and the first plots under load).
     for _ in 0..400 {
-        if std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0) > 200_000 {
+        let big = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0) > 200_000;
+        let framed = big
+            && read_rrd(&rrd).is_ok_and(|r| {
+                r.component("world/particles", "Points2D:positions")
+                    .is_some_and(|c| c.temporal >= 1)
+            });
+        if framed {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(25));
