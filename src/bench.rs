@@ -226,8 +226,10 @@ pub struct Timing {
     pub steps: u64,
     /// Threads used.
     pub threads: usize,
-    /// Wall time per particle-step, ns.
+    /// Wall time per particle-step, ns (the fastest of the repeats).
     pub ns_per_particle_step: f64,
+    /// Median over the repeats, ns.
+    pub ns_median: f64,
     /// Touching pairs per particle at the end (half the coordination number).
     pub contacts_per_particle: f64,
     /// Neighbour-list builds during the timing.
@@ -236,13 +238,25 @@ pub struct Timing {
 
 /// Times `steps` steps of `world` (after `steps/10` warm-up steps) on the current rayon pool.
 pub fn time_steps(world: &mut World, steps: u64) -> Timing {
-    time_steps_watched(world, steps, &mut crate::monitor::Unwatched)
+    time_steps_repeated(world, steps, 1, &mut crate::monitor::Unwatched)
 }
 
 /// [`time_steps`] with a monitor watching (e.g. a recorder, to measure its cost).
 pub fn time_steps_watched(
     world: &mut World,
     steps: u64,
+    watch: &mut dyn crate::monitor::Monitor,
+) -> Timing {
+    time_steps_repeated(world, steps, 1, watch)
+}
+
+/// Times `repeat` consecutive runs of `steps` steps (after `steps/10` warm-up steps) and reports
+/// the fastest as `ns_per_particle_step` and the median as `ns_median`: on a shared machine the
+/// fastest run is the one least disturbed by other work, the median says how much there was.
+pub fn time_steps_repeated(
+    world: &mut World,
+    steps: u64,
+    repeat: usize,
     watch: &mut dyn crate::monitor::Monitor,
 ) -> Timing {
     world
@@ -253,15 +267,24 @@ pub fn time_steps_watched(
         phase: crate::monitor::Phase::Run,
         reference: None,
     };
-    let start = Instant::now();
-    crate::monitor::run(world, steps, watch, &context).expect("the benchmark scene is stable");
-    let elapsed = start.elapsed().as_secs_f64();
+    let n = world.particles.len();
+    let per = |secs: f64| secs * 1e9 / (steps as f64 * n as f64);
+    let mut times: Vec<f64> = (0..repeat.max(1))
+        .map(|_| {
+            let start = Instant::now();
+            crate::monitor::run(world, steps, watch, &context)
+                .expect("the benchmark scene is stable");
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
     Timing {
         particles: world.particles.len(),
         steps,
         threads: rayon::current_num_threads(),
-        ns_per_particle_step: elapsed * 1e9 / (steps as f64 * world.particles.len() as f64),
+        ns_per_particle_step: per(times[0]),
+        ns_median: per(times[times.len() / 2]),
         contacts_per_particle: world.contact_count() as f64 / world.particles.len() as f64,
-        neighbour_builds: world.neighbour_builds - builds,
+        neighbour_builds: (world.neighbour_builds - builds) / times.len() as u64,
     }
 }

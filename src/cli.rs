@@ -142,6 +142,10 @@ pub enum Command {
         /// the cost of recording.
         #[arg(long, value_name = "STEPS")]
         record_every: Option<u64>,
+        /// Time each case this many times (consecutive runs of --steps steps) and report the
+        /// fastest and the median.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
     },
 }
 
@@ -357,8 +361,9 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             steps,
             law,
             record_every,
+            repeat,
         } => {
-            run_bench(&n, &threads, steps, &law, record_every)?;
+            run_bench(&n, &threads, steps, &law, record_every, repeat)?;
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -767,16 +772,19 @@ fn run_bench(
     steps: u64,
     laws: &[BenchLaw],
     record_every: Option<u64>,
+    repeat: usize,
 ) -> anyhow::Result<()> {
     println!(
-        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>10} {:>8}{}",
+        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>8} {:>10} {:>8} {:>8}{}",
         "law",
         "N",
         "threads",
         "steps",
         "ns/(p·step)",
+        "median",
         "contacts/p",
         "rebuilds",
+        "B/p",
         if record_every.is_some() {
             "  recording: ns/(p·step)  cost  frames (dropped)"
         } else {
@@ -792,13 +800,19 @@ fn run_bench(
                 let (timing, bytes) = pool.install(|| {
                     let before = resident_bytes();
                     let mut world = bench::bench_world(n, law);
-                    let timing = bench::time_steps(&mut world, steps);
+                    let timing = bench::time_steps_repeated(
+                        &mut world,
+                        steps,
+                        repeat,
+                        &mut crate::monitor::Unwatched,
+                    );
                     // The world's memory: resident set now less before it was built.
                     (timing, resident_bytes().saturating_sub(before))
                 });
                 let recorded = match record_every {
                     Some(k) => {
-                        let (t, frames) = pool.install(|| bench_recording(n, law, steps, k))?;
+                        let (t, frames) =
+                            pool.install(|| bench_recording(n, law, steps, k, repeat))?;
                         format!(
                             "  {:>12.1} {:>+6.1} %  {} ({})",
                             t.ns_per_particle_step,
@@ -810,12 +824,13 @@ fn run_bench(
                     None => String::new(),
                 };
                 println!(
-                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>10.2} {:>8} {:>8.0}{recorded}",
+                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>8.1} {:>10.2} {:>8} {:>8.0}{recorded}",
                     format!("{law:?}"),
                     timing.particles,
                     timing.threads,
                     timing.steps,
                     timing.ns_per_particle_step,
+                    timing.ns_median,
                     timing.contacts_per_particle,
                     timing.neighbour_builds,
                     bytes as f64 / timing.particles as f64
@@ -844,6 +859,7 @@ fn bench_recording(
     law: BenchLaw,
     steps: u64,
     k: u64,
+    repeat: usize,
 ) -> anyhow::Result<(bench::Timing, (u64, u64))> {
     #[cfg(feature = "recording")]
     {
@@ -863,14 +879,14 @@ fn bench_recording(
             queue: 4,
         };
         let mut rec = Recorder::start_named(&options, "bench", "`dem bench` scene", &world)?;
-        let t = bench::time_steps_watched(&mut world, steps, &mut rec);
+        let t = bench::time_steps_repeated(&mut world, steps, repeat, &mut rec);
         let report = rec.finish()?;
         let _ = std::fs::remove_file(&path);
         Ok((t, (report.frames_sent, report.frames_dropped)))
     }
     #[cfg(not(feature = "recording"))]
     {
-        let _ = (n, law, steps, k);
+        let _ = (n, law, steps, k, repeat);
         anyhow::bail!("this `dem` was built without recording (default features include it)")
     }
 }
