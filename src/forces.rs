@@ -14,7 +14,8 @@
 //! per cent once the particles are ordered in space ([`crate::neighbours::spatial_order`]).
 //!
 //! # What the loop stores
-//! Per pair only the force on i and the contact history; everything else a user looks at
+//! Per pair only the contact history, and the force on i on the steps whose results are looked
+//! at; everything else a user looks at
 //! (overlap, normal force, torques) follows from them and the positions
 //! ([`crate::world::World::outcomes`]). A frictionless law leaves torques and the tangential
 //! history alone, a law without history (linear) never writes history: each scene pays for the
@@ -78,7 +79,9 @@ pub struct PairArrays<'a> {
 }
 
 /// All pair forces added to `force`/`torque` (zero on entry; torques only with friction), the
-/// deferred shares included. Returns true when some pair overlaps by more than `overlap_limit`·min(a_i, a_j)
+/// deferred shares included. With `keep_pair_forces` each pair's force is also stored in the
+/// pair list for outputs; [`crate::world::World::run`] asks for it only on its last step (no one
+/// looks in between), which saves a store stream of 16 B per pair on every other step. Returns true when some pair overlaps by more than `overlap_limit`·min(a_i, a_j)
 /// or has a position that is not finite: the caller then looks for the worst pair.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
@@ -91,6 +94,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     scratch: &mut Scratch,
     dt: f64,
     overlap_limit: f64,
+    keep_pair_forces: bool,
 ) -> bool {
     let blocks = arrays.block_start.len() - 1;
     scratch.deferred.resize_with(blocks, Vec::new);
@@ -122,7 +126,13 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
             deferred,
         });
     }
-    let run = |b: Block<'_>| b.run(normal, tangential, state, dt, overlap_limit);
+    let run = |b: Block<'_>| {
+        if keep_pair_forces {
+            b.run::<N, T, true>(normal, tangential, state, dt, overlap_limit)
+        } else {
+            b.run::<N, T, false>(normal, tangential, state, dt, overlap_limit)
+        }
+    };
     let flagged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
         tasks.into_iter().map(run).fold(false, |a, b| a | b)
     } else {
@@ -162,7 +172,7 @@ struct Block<'a> {
 
 impl Block<'_> {
     #[inline(always)]
-    fn run<N: NormalLaw, T: TangentialLaw>(
+    fn run<N: NormalLaw, T: TangentialLaw, const KEEP: bool>(
         self,
         normal: &N,
         tangential: &T,
@@ -179,7 +189,13 @@ impl Block<'_> {
             &state.radius[..n],
         );
         let (first, end) = (self.first, self.first + self.force.len());
-        let (force, torque) = (self.force, self.torque);
+        let force = self.force;
+        // With friction the torques have the forces' length (one bounds check for both).
+        let torque = if T::ACTIVE {
+            &mut self.torque[..force.len()]
+        } else {
+            self.torque
+        };
         let mut flagged = false;
         for ((&[i, j], h), pf) in self
             .pairs
@@ -198,7 +214,9 @@ impl Block<'_> {
                 if N::HISTORY || T::ACTIVE {
                     *h = ContactHistory::default();
                 }
-                *pf = DVec2::ZERO;
+                if KEEP {
+                    *pf = DVec2::ZERO;
+                }
                 continue;
             }
             let dist = dist2.sqrt();
@@ -228,7 +246,9 @@ impl Block<'_> {
                 dt,
                 h,
             );
-            *pf = c.force;
+            if KEEP {
+                *pf = c.force;
+            }
             force[i - first] += c.force;
             if T::ACTIVE {
                 torque[i - first] += c.torque_i;

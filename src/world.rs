@@ -177,7 +177,7 @@ impl World {
         };
         world.rebuild_neighbours();
         world.clear_forces();
-        world.compute_forces();
+        world.compute_forces(true);
         world
     }
 
@@ -224,7 +224,7 @@ impl World {
             self.rebuild_neighbours();
         }
         // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
-        let flagged = self.compute_forces();
+        let flagged = self.compute_forces(!defer_kick);
         self.torque_stale |= rotation;
         // 5. Second half kick: v(t+Δt) = v(t+Δt/2) + F(t+Δt)/m·Δt/2.
         if !defer_kick {
@@ -435,9 +435,10 @@ impl World {
         self.locality
     }
 
-    /// Stage 4: all forces, added into the (cleared) force and torque arrays. Returns true when
-    /// the pair loop saw an overlap beyond the limit or a position that is not finite.
-    fn compute_forces(&mut self) -> bool {
+    /// Stage 4: all forces, added into the (cleared) force and torque arrays; the pair forces
+    /// are kept for [`World::outcomes`] when `keep_pair_forces`. Returns true when the pair
+    /// loop saw an overlap beyond the limit or a position that is not finite.
+    fn compute_forces(&mut self, keep_pair_forces: bool) -> bool {
         let dt = self.settings.dt;
         let law = self.law;
         // 4a. Pair contacts, block by block in parallel, in a fixed order of additions
@@ -466,7 +467,8 @@ impl World {
             &mut p.torque,
             scratch,
             dt,
-            limit
+            limit,
+            keep_pair_forces
         ));
         // 4b. Wall contacts, wall by wall, particle by particle (few: O(√N)).
         for w in &mut self.walls {

@@ -6,9 +6,13 @@ Runs `dem bench` (which makes and caches the packing: the paper's preparation, N
 data file with an input for pair gran/hooke/history (k = 1e5 N/m, kt = 2e4 N/m, mu = 0.5,
 fix nve/sphere disc, enforce2d, granular walls, dt = 2e-7 s), runs LAMMPS (`lmp`, Debian's
 `lammps` package) if it is installed, and prints both costs in ns per particle-step and their
-ratio. Usage: benches/lammps/compare.py [--n 1950] [--steps 20000] [--dem PATH]
+ratio. The two programs are run in turns, --repeat times each, and the fastest run of each is
+compared (on a shared machine the fastest run is the least disturbed; the medians are printed
+too). N above 4000 tiles the cached packing as `dem bench` does.
+Usage: benches/lammps/compare.py [--n 1950] [--steps 20000] [--repeat 3] [--dem PATH]
 """
 import argparse
+import math
 import os
 import re
 import shutil
@@ -19,6 +23,7 @@ import tempfile
 ap = argparse.ArgumentParser()
 ap.add_argument("--n", type=int, default=1950)
 ap.add_argument("--steps", type=int, default=20000)
+ap.add_argument("--repeat", type=int, default=3)
 ap.add_argument("--dem", default=None, help="the dem binary (default: $CARGO_TARGET_DIR/release/dem)")
 args = ap.parse_args()
 
@@ -29,20 +34,26 @@ if not os.path.exists(dem):
 
 
 def dem_ns(law):
-    out = subprocess.run([dem, "bench", "--n", str(args.n), "--threads", "1", "--steps", str(args.steps), "--law", law],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run([dem, "bench", "--n", str(args.n), "--threads", "1", "--steps", str(args.steps),
+                          "--repeat", "1", "--law", law], capture_output=True, text=True, check=True).stdout
     row = out.strip().splitlines()[-1].split()
     return float(row[4])
 
 
-ns = {law: dem_ns(law) for law in ("linear-friction", "luding-friction")}
+LAWS = ("linear-friction", "luding-friction")
+dem_ns(LAWS[0])  # makes and caches the packing
 
-cache = os.path.join(tempfile.gettempdir(), f"dem-bench-packing-{args.n}-1-v5.csv")
-if args.n > 4000 or not os.path.exists(cache):
-    sys.exit(f"the packing cache {cache} is missing (only N <= 4000 is a single cached tile)")
+# The packing as `dem bench` builds it: one compressed tile, or k x k copies of a smaller one.
+k = 1 if args.n <= 4000 else math.ceil(math.sqrt(args.n / 2000))
+tile_n = args.n if k == 1 else math.floor(args.n / (k * k) + 0.5)  # Rust's round (half away)
+cache = os.path.join(tempfile.gettempdir(), f"dem-bench-packing-{tile_n}-1-v5.csv")
+if not os.path.exists(cache):
+    sys.exit(f"the packing cache {cache} is missing (dem bench should have written it)")
 lines = open(cache).read().split()
-lx, ly = map(float, lines[0].split(","))
-disks = [tuple(map(float, l.split(","))) for l in lines[1:]]
+tx, ty = map(float, lines[0].split(","))
+tile = [tuple(map(float, l.split(","))) for l in lines[1:]]
+disks = [(x + a * tx, y + b * ty, r, m) for b in range(k) for a in range(k) for (x, y, r, m) in tile]
+lx, ly = k * tx, k * ty
 
 work = tempfile.mkdtemp(prefix="dem-lammps-")
 with open(os.path.join(work, "packing.data"), "w") as f:
@@ -75,17 +86,42 @@ run {args.steps // 10}
 run {args.steps}
 """)
 
-print(f"dem   linear + friction (LAMMPS's model) {ns['linear-friction']:7.1f} ns per particle-step (N = {args.n}, 1 thread)")
-print(f"dem   Luding + friction                  {ns['luding-friction']:7.1f} ns per particle-step")
 lmp = shutil.which("lmp") or shutil.which("lmp_serial")
+
+
+def lammps_ns():
+    log = subprocess.run([lmp, "-in", "in.dem", "-log", "log.lammps"], cwd=work, capture_output=True, text=True)
+    if log.returncode != 0:
+        sys.exit(f"LAMMPS failed ({work}):\n{log.stdout[-2000:]}\n{log.stderr[-2000:]}")
+    loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log.stdout)
+    t, procs, steps, atoms = loops[-1]
+    return float(t) / int(steps) / int(atoms) * 1e9
+
+
+times = {law: [] for law in LAWS + ("lammps",)}
+for r in range(args.repeat):
+    for law in LAWS:
+        times[law].append(dem_ns(law))
+    if lmp:
+        times["lammps"].append(lammps_ns())
+
+
+def best(name):
+    return min(times[name])
+
+
+def median(name):
+    t = sorted(times[name])
+    return t[len(t) // 2]
+
+
+print(f"N = {len(disks)} disks, {args.steps} steps, 1 thread, fastest (median) of {args.repeat} runs each, ns per particle-step")
+print(f"dem    linear + friction (LAMMPS's model) {best('linear-friction'):7.1f} ({median('linear-friction'):.1f})")
+print(f"dem    Luding + friction                  {best('luding-friction'):7.1f} ({median('luding-friction'):.1f})")
 if not lmp:
     print("LAMMPS not installed (apt-get install lammps): no side-by-side figure")
     sys.exit(0)
-log = subprocess.run([lmp, "-in", "in.dem", "-log", "log.lammps"], cwd=work, capture_output=True, text=True)
-if log.returncode != 0:
-    sys.exit(f"LAMMPS failed ({work}):\n{log.stdout[-2000:]}\n{log.stderr[-2000:]}")
-loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log.stdout)
-t, procs, steps, atoms = loops[-1]
-lammps_ns = float(t) / int(steps) / int(atoms) * 1e9
-print(f"LAMMPS gran/hooke/history                {lammps_ns:7.1f} ns per particle-step ({procs} proc, {steps} steps, {atoms} atoms)")
-print(f"ratio LAMMPS / dem: {lammps_ns / ns['linear-friction']:.2f}× (same model), {lammps_ns / ns['luding-friction']:.2f}× (Luding + friction)")
+print(f"LAMMPS gran/hooke/history                 {best('lammps'):7.1f} ({median('lammps'):.1f})")
+print(f"ratio LAMMPS / dem: {best('lammps') / best('linear-friction'):.2f}x (same model), "
+      f"{best('lammps') / best('luding-friction'):.2f}x (Luding + friction); "
+      f"medians {median('lammps') / median('linear-friction'):.2f}x, {median('lammps') / median('luding-friction'):.2f}x")
