@@ -14,20 +14,14 @@ const MIN_LEN: usize = 4096;
 
 /// Stages 1–2 in one pass over the particles: the first half kick v += F/m·Δt/2 (ω += τ/I·Δt/2
 /// when `rotation`) and the drift x += v·Δt, θ += ω·Δt. The forces (torques when `rotation`)
-/// are cleared in the same pass for stage 4 to add into. Returns the largest squared distance
-/// of a particle from its position in `reference` (the last neighbour build), or ∞ when the
-/// reference does not cover every particle. The same operations as a separate kick and drift,
-/// so the result is identical; only the memory traffic is less. `kicks` = 2 applies the previous
-/// step's second half kick first (the same addition, in the same pass).
-pub fn kick_drift(
-    p: &mut Particles,
-    dt: f64,
-    reference: &[DVec2],
-    rotation: bool,
-    kicks: u32,
-) -> f64 {
+/// are cleared in the same pass for stage 4 to add into. Returns the largest squared speed
+/// |v(t+Δt/2)|² (so no particle moved more than its root times Δt). The same operations as a
+/// separate kick and drift, so the result is identical; only the memory traffic is less.
+/// `kicks` = 2 applies the previous step's second half kick first (the same addition, in the
+/// same pass).
+pub fn kick_drift(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64 {
     let h = 0.5 * dt;
-    let move2 = |((((x, v), f), im), r): Translate<'_>| {
+    let move2 = |(((x, v), f), im): Translate<'_>| {
         let dv = *f * (im * h);
         if kicks == 2 {
             *v += dv;
@@ -35,16 +29,9 @@ pub fn kick_drift(
         *v += dv;
         *f = DVec2::ZERO;
         *x += *v * dt;
-        (*x - *r).length_squared()
+        v.length_squared()
     };
-    let max_move2 = if reference.len() != p.pos.len() {
-        let far = DVec2::splat(f64::INFINITY);
-        let reference = vec![far; p.pos.len()];
-        translate(p, &reference, move2);
-        f64::INFINITY
-    } else {
-        translate(p, reference, move2)
-    };
+    let max_speed2 = translate(p, move2);
     let angle = |(a, w): (&mut f64, &f64)| *a += w * dt;
     if rotation {
         let spin = |(((w, t), ii), a): (((&mut f64, &mut f64), &f64), &mut f64)| {
@@ -81,28 +68,38 @@ pub fn kick_drift(
             .with_min_len(MIN_LEN)
             .for_each(angle);
     }
-    max_move2
+    max_speed2
 }
 
-type Translate<'a> = (
-    (((&'a mut DVec2, &'a mut DVec2), &'a mut DVec2), &'a f64),
-    &'a DVec2,
-);
+/// The largest squared distance of a particle from its position in `reference`, m² (∞ when
+/// `reference` does not cover every particle). A maximum: the same for any split over threads.
+pub fn max_displacement2(pos: &[DVec2], reference: &[DVec2]) -> f64 {
+    if reference.len() != pos.len() {
+        return f64::INFINITY;
+    }
+    let d2 = |(x, r): (&DVec2, &DVec2)| (*x - *r).length_squared();
+    if rayon::current_num_threads() == 1 {
+        pos.iter().zip(reference).map(d2).fold(0.0, f64::max)
+    } else {
+        pos.par_iter()
+            .zip(reference.par_iter())
+            .with_min_len(MIN_LEN)
+            .map(d2)
+            .reduce(|| 0.0, f64::max)
+    }
+}
 
-/// Applies `f` to (x, v, F, 1/m, reference) of every particle and returns the largest result
-/// (a maximum: the same for any split over threads).
-fn translate(
-    p: &mut Particles,
-    reference: &[DVec2],
-    f: impl Fn(Translate<'_>) -> f64 + Sync + Send,
-) -> f64 {
+type Translate<'a> = (((&'a mut DVec2, &'a mut DVec2), &'a mut DVec2), &'a f64);
+
+/// Applies `f` to (x, v, F, 1/m) of every particle and returns the largest result (a maximum:
+/// the same for any split over threads).
+fn translate(p: &mut Particles, f: impl Fn(Translate<'_>) -> f64 + Sync + Send) -> f64 {
     if rayon::current_num_threads() == 1 {
         p.pos
             .iter_mut()
             .zip(p.vel.iter_mut())
             .zip(p.force.iter_mut())
             .zip(&p.inv_mass)
-            .zip(reference)
             .map(f)
             .fold(0.0, f64::max)
     } else {
@@ -111,7 +108,6 @@ fn translate(
             .zip(p.vel.par_iter_mut())
             .zip(p.force.par_iter_mut())
             .zip(p.inv_mass.par_iter())
-            .zip(reference.par_iter())
             .with_min_len(MIN_LEN)
             .map(f)
             .reduce(|| 0.0, f64::max)

@@ -94,6 +94,10 @@ pub struct World {
     path_origins: Vec<(f64, f64)>,
     /// Positions at the last neighbour build.
     build_pos: Vec<DVec2>,
+    /// An upper bound on how far any particle has moved since the last build, m: the exact
+    /// distance at the last check plus Σ max|v|·Δt since (∞: check at the next step).
+    #[serde(skip, default = "infinite")]
+    move_bound: f64,
     /// Wall offsets at the last neighbour build.
     build_wall_offsets: Vec<f64>,
     /// Mechanical energy and work put in when the energy-growth check started (its first
@@ -145,6 +149,10 @@ fn yes() -> bool {
     true
 }
 
+fn infinite() -> f64 {
+    f64::INFINITY
+}
+
 impl World {
     /// A world at t = 0; forces are evaluated at once so the first half kick has them.
     pub fn new(
@@ -167,6 +175,7 @@ impl World {
             neighbour_builds: 0,
             path_origins,
             build_pos: Vec::new(),
+            move_bound: f64::INFINITY,
             build_wall_offsets: vec![0.0; n_walls],
             initial_energy: None,
             energy_scale: 0.0,
@@ -213,14 +222,14 @@ impl World {
         // 2. drift x(t+Δt) = x(t) + v(t+Δt/2)·Δt, in one pass (which clears F for stage 4);
         //    stress walls kick, driven walls follow their path.
         let kicks = if kick_pending { 2 } else { 1 };
-        let max_move2 =
-            integrate::kick_drift(&mut self.particles, dt, &self.build_pos, rotation, kicks);
+        let max_speed2 = integrate::kick_drift(&mut self.particles, dt, rotation, kicks);
+        self.move_bound += max_speed2.sqrt() * dt;
         self.kick_walls(dt);
         self.move_walls(dt);
         self.time = self.time_at(self.step + 1);
         self.step += 1;
         // 3. Neighbour list: rebuilt only when something moved more than half the skin.
-        if self.neighbours_stale(max_move2) {
+        if self.neighbours_stale() {
             self.rebuild_neighbours();
         }
         // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
@@ -328,19 +337,28 @@ impl World {
         }
     }
 
-    /// True when a particle moved more than half the skin since the last build (`max_move2`:
-    /// the largest squared move, from the drift), or a wall and a particle together more than
-    /// the skin.
-    fn neighbours_stale(&self, max_move2: f64) -> bool {
-        let half_skin = 0.5 * self.settings.skin;
+    /// True when a particle moved more than half the skin since the last build, or a wall and a
+    /// particle together more than the skin. The distances from the positions at the build are
+    /// measured only when the running bound (Σ max|v|·Δt since the last measurement) says the
+    /// limit may have been reached; the bound is never below the true distance, so the list is
+    /// rebuilt at exactly the steps a measurement at every step would choose, without reading
+    /// the build positions on the other steps.
+    fn neighbours_stale(&mut self) -> bool {
+        let (skin, half_skin) = (self.settings.skin, 0.5 * self.settings.skin);
         let wall_moved = self
             .walls
             .iter()
             .zip(&self.build_wall_offsets)
             .map(|(w, u)| (w.offset - u).abs())
             .fold(0.0, f64::max);
-        let max_move = max_move2.sqrt();
-        max_move > half_skin || max_move + wall_moved > self.settings.skin
+        let over = |d: f64| d > half_skin || d + wall_moved > skin;
+        // The margin covers the rounding of the running sum.
+        if !over(self.move_bound * (1.0 + 1e-9)) {
+            return false;
+        }
+        let exact = integrate::max_displacement2(&self.particles.pos, &self.build_pos).sqrt();
+        self.move_bound = exact;
+        over(exact)
     }
 
     /// Rebuilds the pair list and the wall candidate lists, keeping contact history. A world of
@@ -363,6 +381,7 @@ impl World {
             w.candidates = candidates;
         }
         self.build_pos = self.particles.pos.clone();
+        self.move_bound = 0.0;
         self.build_wall_offsets = self.walls.iter().map(|w| w.offset).collect();
         self.neighbour_builds += 1;
         if p.len() > forces::BLOCK {
@@ -428,6 +447,7 @@ impl World {
         }
         // Positions at the last build move with their particles (the rebuild resets them).
         self.build_pos.clear();
+        self.move_bound = f64::INFINITY;
     }
 
     /// The state of the spatial reordering (for benchmarks and tests).
