@@ -8,8 +8,8 @@ use dem::DVec2;
 
 /// The jammed benchmark packing, cohesive and frictional, with random velocities, a cosine
 /// top wall and a stress-controlled right wall.
-fn scene() -> World {
-    let mut w = bench_world(1950, BenchLaw::LudingCohesionFriction);
+fn scene(n: usize) -> World {
+    let mut w = bench_world(n, BenchLaw::LudingCohesionFriction);
     let mut rng = Rng::new(9);
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.2;
@@ -36,11 +36,28 @@ fn scene() -> World {
 
 #[test]
 fn a_run_resumed_from_a_restart_file_continues_bit_identically() {
-    let mut whole = scene();
+    resumes_bit_identically(1950, "small");
+}
+
+#[test]
+fn a_large_reordered_world_resumes_bit_identically() {
+    // 6000 disks: three blocks of the pair loop, reordered along space at the first build, so
+    // the file carries particle ids, the locality state and renumbered pairs.
+    resumes_bit_identically(6000, "large");
+}
+
+fn resumes_bit_identically(n: usize, name: &str) {
+    let mut whole = scene(n);
     whole.run(3000).unwrap();
-    let mut first = scene();
+    let mut first = scene(n);
     first.run(1500).unwrap();
-    let path = std::env::temp_dir().join(format!("dem-restart-test-{}.json", std::process::id()));
+    if n > dem::forces::BLOCK {
+        assert!(first.locality().reorders >= 1 && !first.particles.in_input_order());
+    }
+    let path = std::env::temp_dir().join(format!(
+        "dem-restart-test-{}-{name}.json",
+        std::process::id()
+    ));
     dem::restart::save(&first, &path).unwrap();
     drop(first);
     let mut resumed = dem::restart::load(&path).unwrap();
