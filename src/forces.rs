@@ -81,8 +81,12 @@ pub struct PairArrays<'a> {
 /// All pair forces added to `force`/`torque` (zero on entry; torques only with friction), the
 /// deferred shares included. With `keep_pair_forces` each pair's force is also stored in the
 /// pair list for outputs; [`crate::world::World::run`] asks for it only on its last step (no one
-/// looks in between), which saves a store stream of 16 B per pair on every other step. Returns true when some pair overlaps by more than `overlap_limit`·min(a_i, a_j)
-/// or has a position that is not finite: the caller then looks for the worst pair.
+/// looks in between), which saves a store stream of 16 B per pair on every other step.
+///
+/// Returns true when some pair overlaps by more than the limit δ > limit·min(a_i, a_j) or has a
+/// position that is not finite: the caller then looks for the worst pair. `flag_overlap` is the
+/// limit times the smallest radius: a pair below it is below its own limit, so the loop
+/// compares once per pair and tests the pair's own limit only beyond it.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     normal: &N,
@@ -93,7 +97,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     torque: &mut [f64],
     scratch: &mut Scratch,
     dt: f64,
-    overlap_limit: f64,
+    (overlap_limit, flag_overlap): (f64, f64),
     keep_pair_forces: bool,
 ) -> bool {
     let blocks = arrays.block_start.len() - 1;
@@ -128,9 +132,9 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     }
     let run = |b: Block<'_>| {
         if keep_pair_forces {
-            b.run::<N, T, true>(normal, tangential, state, dt, overlap_limit)
+            b.run::<N, T, true>(normal, tangential, state, dt, overlap_limit, flag_overlap)
         } else {
-            b.run::<N, T, false>(normal, tangential, state, dt, overlap_limit)
+            b.run::<N, T, false>(normal, tangential, state, dt, overlap_limit, flag_overlap)
         }
     };
     let flagged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
@@ -179,6 +183,7 @@ impl Block<'_> {
         state: PairState<'_>,
         dt: f64,
         overlap_limit: f64,
+        flag_overlap: f64,
     ) -> bool {
         let n = state.pos.len();
         // Slices of one length: one bounds check per index serves all four arrays.
@@ -224,7 +229,10 @@ impl Block<'_> {
             // beyond any allowed limit (max_overlap ≤ 1), so the step is flagged and stops.
             let normal_dir = d * (1.0 / fast_max(dist, f64::MIN_POSITIVE));
             let delta = reach - dist;
-            flagged |= delta > overlap_limit * fast_min(ai, aj);
+            // One comparison per pair; the exact test only for the rare deep ones.
+            if delta > flag_overlap {
+                flagged |= delta > overlap_limit * fast_min(ai, aj);
+            }
             let a12 = if normal.needs_a12() {
                 contact::reduced_radius(ai, aj)
             } else {

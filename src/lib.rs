@@ -17,9 +17,11 @@
 //!
 //! # Pipeline
 //! The top-level modules are the stages of one time step, in the order [`world::World::step`]
-//! runs them: [`integrate`] (half kick, drift), [`walls`] (wall motion), [`neighbours`]
-//! (Verlet list on a cell grid), [`contact`] (the force law, history per pair), [`integrate`]
-//! again (second half kick) and [`diagnostics`] (blow-up detection). [`scenario`] reads and
+//! runs them: [`integrate`] (half kick and drift in one pass), [`walls`] (wall motion),
+//! [`neighbours`] (Verlet list on a cell grid, spatial order), [`forces`] (the pair loop in
+//! blocks with a fixed order of additions, wall contacts) using [`contact`] (the force law,
+//! history per pair), [`integrate`] again (second half kick) and [`diagnostics`] (blow-up
+//! detection). [`scenario`] reads and
 //! checks the TOML input, [`output`] writes CSV, [`timestep`] holds the analytic collision and
 //! stability formulas, [`cli`] is the `dem` program.
 

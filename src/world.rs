@@ -116,6 +116,9 @@ pub struct World {
     /// Scratch of the pair loop.
     #[serde(skip)]
     scratch: forces::Scratch,
+    /// The smallest radius, m (0: not yet known; found at the next force evaluation).
+    #[serde(skip)]
+    min_radius: f64,
     /// Spatial reordering: the fraction of cross-block pairs right after the last reorder
     /// (`None` before the first) and at the last neighbour build.
     #[serde(default)]
@@ -182,6 +185,7 @@ impl World {
             clock: (0, 0.0),
             torque_stale: true,
             scratch: forces::Scratch::default(),
+            min_radius: 0.0,
             locality: Locality::default(),
         };
         world.rebuild_neighbours();
@@ -382,6 +386,7 @@ impl World {
         }
         self.build_pos = self.particles.pos.clone();
         self.move_bound = 0.0;
+        self.min_radius = 0.0;
         self.build_wall_offsets = self.walls.iter().map(|w| w.offset).collect();
         self.neighbour_builds += 1;
         if p.len() > forces::BLOCK {
@@ -476,7 +481,10 @@ impl World {
             force: &mut self.pairs.force,
             block_start: &self.pairs.block_start,
         };
-        let limit = self.settings.max_overlap;
+        if !(self.min_radius > 0.0) {
+            self.min_radius = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        }
+        let flag_overlap = self.settings.max_overlap * self.min_radius;
         let scratch = &mut self.scratch;
         let flagged = dispatch_law!(law, |n, t| forces::pair_forces(
             n,
@@ -487,7 +495,7 @@ impl World {
             &mut p.torque,
             scratch,
             dt,
-            limit,
+            (self.settings.max_overlap, flag_overlap),
             keep_pair_forces
         ));
         // 4b. Wall contacts, wall by wall, particle by particle (few: O(√N)).
