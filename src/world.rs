@@ -481,7 +481,7 @@ impl World {
             force: &mut self.pairs.force,
             block_start: &self.pairs.block_start,
         };
-        if !(self.min_radius > 0.0) {
+        if self.min_radius <= 0.0 || self.min_radius.is_nan() {
             self.min_radius = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         }
         let flag_overlap = self.settings.max_overlap * self.min_radius;
@@ -541,7 +541,10 @@ impl World {
 
     /// What every candidate pair did in the last force evaluation, from the stored pair forces,
     /// the contact histories and the positions (which have not moved since): overlap, force,
-    /// normal force f^n = f·n, torques −l f_t with f_t = f·t. O(pairs), for outputs.
+    /// normal force f^n = f·n, torques −l f_t with f_t = f·t. O(pairs), for outputs. The pair
+    /// forces are stored on the last step of each [`World::run`] (and by every [`World::step`]);
+    /// when a run stops on a failure mid-way they are those of the last completed run, while
+    /// overlaps and the diagnosis are of the failing step.
     pub fn outcomes(&self) -> Vec<PairOutcome> {
         let p = &self.particles;
         let frictional = self.law.friction.is_some();
