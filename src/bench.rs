@@ -236,20 +236,6 @@ pub struct Timing {
     pub neighbour_builds: u64,
 }
 
-/// Times `steps` steps of `world` (after `steps/10` warm-up steps) on the current rayon pool.
-pub fn time_steps(world: &mut World, steps: u64) -> Timing {
-    time_steps_repeated(world, steps, 1, &mut crate::monitor::Unwatched)
-}
-
-/// [`time_steps`] with a monitor watching (e.g. a recorder, to measure its cost).
-pub fn time_steps_watched(
-    world: &mut World,
-    steps: u64,
-    watch: &mut dyn crate::monitor::Monitor,
-) -> Timing {
-    time_steps_repeated(world, steps, 1, watch)
-}
-
 /// Times `repeat` consecutive runs of `steps` steps (after `steps/10` warm-up steps) and reports
 /// the fastest as `ns_per_particle_step` and the median as `ns_median`: on a shared machine the
 /// fastest run is the one least disturbed by other work, the median says how much there was.

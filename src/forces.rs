@@ -152,7 +152,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
 
 /// Adds the deferred shares of the last pair loop to `force`/`torque`, block by block in pair
 /// order (the fixed order of the module doc).
-pub fn add_deferred(scratch: &Scratch, force: &mut [DVec2], torque: &mut [f64], frictional: bool) {
+fn add_deferred(scratch: &Scratch, force: &mut [DVec2], torque: &mut [f64], frictional: bool) {
     for list in &scratch.deferred {
         for d in list {
             force[d.j as usize] += d.force;

@@ -32,16 +32,7 @@ impl SeriesWriter {
 
     /// Appends the row of the current state; `energies` from [`World::check_health`].
     pub fn row(&mut self, world: &World, e: &crate::world::Energies) -> std::io::Result<()> {
-        let max_ratio = world
-            .pairs
-            .pairs
-            .iter()
-            .zip(&world.outcomes())
-            .map(|(&[i, j], o)| {
-                o.overlap
-                    / world.particles.radius[i as usize].min(world.particles.radius[j as usize])
-            })
-            .fold(0.0, f64::max);
+        let max_ratio = world.worst_pair_overlap().0;
         write!(
             self.out,
             "{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{:e}",

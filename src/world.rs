@@ -589,8 +589,7 @@ impl World {
     fn check_overlaps(&self, flagged: bool) -> Result<(), Diagnosis> {
         let limit = self.settings.max_overlap;
         let (ratio, pair) = if flagged {
-            let p = &self.particles;
-            forces::worst_pair_overlap(&p.pos, &p.radius, &self.pairs.pairs)
+            self.worst_pair_overlap()
         } else {
             (0.0, 0)
         };
@@ -725,6 +724,12 @@ impl World {
             gravitational,
             walls,
         }
+    }
+
+    /// The deepest pair overlap `(δ/min(a_i, a_j), pair)` (NaN first; 0 without contacts).
+    pub fn worst_pair_overlap(&self) -> (f64, usize) {
+        let p = &self.particles;
+        forces::worst_pair_overlap(&p.pos, &p.radius, &self.pairs.pairs)
     }
 
     /// Number of touching pairs (δ > 0).

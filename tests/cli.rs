@@ -356,12 +356,7 @@ fn ctrl_c_stops_a_run_with_complete_outputs() {
         }
         std::thread::sleep(std::time::Duration::from_millis(25));
     }
-    let status = Command::new("kill")
-        .arg("-INT")
-        .arg(child.id().to_string())
-        .status()
-        .unwrap();
-    assert!(status.success());
+    crate::support::interrupt(&child);
     let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
     assert!(stderr(&out).contains("interrupted at step"));

@@ -335,12 +335,7 @@ fn long_recorded_run(dir: &Path) -> (std::process::Child, PathBuf) {
 fn ctrl_c_flushes_a_complete_recording() {
     let dir = scratch("ctrlc");
     let (child, rrd) = long_recorded_run(&dir);
-    let status = Command::new("kill")
-        .arg("-INT")
-        .arg(child.id().to_string())
-        .status()
-        .unwrap();
-    assert!(status.success());
+    crate::support::interrupt(&child);
     let out = child.wait_with_output().unwrap();
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(130), "{err}");

@@ -3,7 +3,6 @@
 use dem::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
 };
-use dem::particles::Particles;
 use dem::walls::Wall;
 use dem::world::{Settings, World};
 use dem::DVec2;
@@ -46,25 +45,21 @@ pub fn settings(dt: f64) -> Settings {
 /// Two disks of radius `a` and mass `m` approaching head-on along x with relative speed `v0`,
 /// just out of contact.
 pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
-    let mut p = Particles::default();
-    let gap = 1e-9 * a;
-    p.push(
-        DVec2::new(-a - gap, 0.0),
-        DVec2::new(0.5 * v0, 0.0),
-        0.0,
-        a,
-        m,
-    );
-    p.push(
-        DVec2::new(a + gap, 0.0),
-        DVec2::new(-0.5 * v0, 0.0),
-        0.0,
-        a,
-        m,
-    );
-    let mut s = settings(dt);
-    s.skin = 0.5 * a;
-    World::new(p, Vec::new(), law, s)
+    // The study's scene, with this file's overlap limit and suggested step.
+    let mut w = dem::study::accuracy::head_on(a, m, v0, law, dt);
+    w.settings.max_overlap = settings(dt).max_overlap;
+    w.settings.suggested_dt = settings(dt).suggested_dt;
+    w
+}
+
+/// Sends Ctrl-C (SIGINT) to a child process.
+pub fn interrupt(child: &std::process::Child) {
+    let status = std::process::Command::new("kill")
+        .arg("-INT")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
 }
 
 /// Steps a two-body collision until the pair separates; returns (contact duration, restitution

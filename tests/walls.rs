@@ -41,8 +41,9 @@ fn a_wall_collision_is_a_collision_with_reduced_mass_m() {
     }
 }
 
-#[test]
-fn the_cosine_path_is_followed_exactly_with_zero_speed_at_both_ends() {
+/// One disk under a top wall on the cosine path (travel 0.1 m, period 0.02 s), Δt = 1e-5 s:
+/// the world, the travel and the period.
+fn under_a_cosine_lid() -> (World, f64, f64) {
     let law = linear(1e3, 0.0);
     let mut p = Particles::default();
     p.push(DVec2::new(0.5, 0.5), DVec2::ZERO, 0.0, 0.01, 1.0);
@@ -53,7 +54,16 @@ fn the_cosine_path_is_followed_exactly_with_zero_speed_at_both_ends() {
             period,
             start: 0.0,
         });
-    let mut w = World::new(p, vec![top], law, settings(1e-5));
+    (
+        World::new(p, vec![top], law, settings(1e-5)),
+        travel,
+        period,
+    )
+}
+
+#[test]
+fn the_cosine_path_is_followed_exactly_with_zero_speed_at_both_ends() {
+    let (mut w, travel, period) = under_a_cosine_lid();
     let mut speeds = Vec::new();
     for _ in 0..1500 {
         w.step().unwrap();
@@ -155,17 +165,7 @@ fn contact_history_is_created_at_first_touch_and_deleted_when_the_overlap_return
 
 #[test]
 fn a_time_step_change_mid_run_keeps_the_clock_and_the_wall_path() {
-    let law = linear(1e3, 0.0);
-    let mut p = Particles::default();
-    p.push(DVec2::new(0.5, 0.5), DVec2::ZERO, 0.0, 0.01, 1.0);
-    let (travel, period) = (0.1, 0.02);
-    let top =
-        Wall::new("top", DVec2::new(0.0, 1.0), -DVec2::Y, law).with_control(WallControl::Cosine {
-            travel,
-            period,
-            start: 0.0,
-        });
-    let mut w = World::new(p, vec![top], law, settings(1e-5));
+    let (mut w, travel, period) = under_a_cosine_lid();
     let path = |t: f64| {
         1.0 - travel
             * 0.5

@@ -33,15 +33,15 @@ if not os.path.exists(dem):
     sys.exit(f"no dem binary at {dem}: build it with `cargo build --release` or pass --dem")
 
 
-def dem_ns(law):
-    out = subprocess.run([dem, "bench", "--n", str(args.n), "--threads", "1", "--steps", str(args.steps),
+def dem_ns(law, steps=None):
+    out = subprocess.run([dem, "bench", "--n", str(args.n), "--threads", "1", "--steps", str(steps or args.steps),
                           "--repeat", "1", "--law", law], capture_output=True, text=True, check=True).stdout
     row = out.strip().splitlines()[-1].split()
     return float(row[4])
 
 
 LAWS = ("linear-friction", "luding-friction")
-dem_ns(LAWS[0])  # makes and caches the packing
+dem_ns(LAWS[0], steps=100)  # makes and caches the packing (a short run is enough)
 
 # The packing as `dem bench` builds it: one compressed tile, or k x k copies of a smaller one.
 k = 1 if args.n <= 4000 else math.ceil(math.sqrt(args.n / 2000))

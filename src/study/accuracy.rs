@@ -93,7 +93,7 @@ fn settings(dt: f64, skin: f64) -> Settings {
 }
 
 /// Two equal disks (radius a, mass m) approaching head-on at relative speed v0, just apart.
-fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
+pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
     let mut p = Particles::default();
     let gap = 1e-9 * a;
     p.push(

@@ -174,10 +174,7 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
             outcome = Outcome::Stopped(d.to_string());
             break;
         }
-        let r = &w.particles.radius;
-        for (o, &[i, j]) in w.outcomes().iter().zip(&w.pairs.pairs) {
-            max_overlap = max_overlap.max(o.overlap / r[i as usize].min(r[j as usize]));
-        }
+        max_overlap = max_overlap.max(w.worst_pair_overlap().0);
         let z = crate::fields::coordination(
             w.particles.len(),
             &w.pairs.pairs,
