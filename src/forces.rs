@@ -130,11 +130,18 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
             deferred,
         });
     }
+    let encoding = Encoding::current();
     let run = |b: Block<'_>| {
-        if keep_pair_forces {
-            b.run::<N, T, true>(normal, tangential, state, dt, overlap_limit, flag_overlap)
-        } else {
-            b.run::<N, T, false>(normal, tangential, state, dt, overlap_limit, flag_overlap)
+        let args = (normal, tangential, state, dt, overlap_limit, flag_overlap);
+        match (encoding, keep_pair_forces) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Encoding::current` returns Avx2 only when the CPU has AVX2.
+            (Encoding::Avx2, true) => unsafe { b.run_avx2::<N, T, true>(args) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Encoding::Avx2, false) => unsafe { b.run_avx2::<N, T, false>(args) },
+            (_, true) => b.run::<N, T, true>(args),
+            (_, false) => b.run::<N, T, false>(args),
         }
     };
     let flagged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
@@ -174,16 +181,81 @@ struct Block<'a> {
     deferred: &'a mut Vec<Deferred>,
 }
 
+/// The arguments of [`Block::run`] besides the block: the laws, the particle state, Δt and the
+/// overlap limits.
+type RunArgs<'a, N, T> = (&'a N, &'a T, PairState<'a>, f64, f64, f64);
+
+/// Which machine code runs the pair loop. The same source and the same operations either way:
+/// AVX2 is used only for its VEX encoding (three-operand instructions, fewer register copies),
+/// not for fused multiply-adds, which would round differently. So results are bit-identical
+/// on every x86-64 machine whichever is chosen (tested), and about 5 % faster with AVX2 at
+/// N = 1950 (`benches/ab.sh`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Encoding {
+    /// Baseline x86-64 (SSE2), or the target's default elsewhere.
+    Baseline,
+    /// VEX-encoded (needs AVX2), chosen at run time when the CPU has it.
+    Avx2,
+}
+
+/// 0: not chosen yet, 1: baseline, 2: AVX2.
+static ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+impl Encoding {
+    /// The encoding the pair loop uses: AVX2 when the CPU has it, unless
+    /// [`Encoding::set_baseline`] asked for the baseline.
+    pub fn current() -> Encoding {
+        use std::sync::atomic::Ordering::Relaxed;
+        match ENCODING.load(Relaxed) {
+            1 => Encoding::Baseline,
+            2 => Encoding::Avx2,
+            _ => {
+                let e = Encoding::detect();
+                ENCODING.store(if e == Encoding::Avx2 { 2 } else { 1 }, Relaxed);
+                e
+            }
+        }
+    }
+
+    /// Use the baseline encoding from now on (`true`), or the best the CPU has (`false`). For
+    /// tests and benchmarks that compare the two.
+    pub fn set_baseline(baseline: bool) {
+        let e = if baseline {
+            Encoding::Baseline
+        } else {
+            Encoding::detect()
+        };
+        let code = if e == Encoding::Avx2 { 2 } else { 1 };
+        ENCODING.store(code, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    fn detect() -> Encoding {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Encoding::Avx2;
+        }
+        Encoding::Baseline
+    }
+}
+
 impl Block<'_> {
+    /// [`Block::run`] compiled with AVX2 enabled (the same code, VEX-encoded).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2<N: NormalLaw, T: TangentialLaw, const KEEP: bool>(
+        self,
+        args: RunArgs<'_, N, T>,
+    ) -> bool {
+        self.run::<N, T, KEEP>(args)
+    }
+
     #[inline(always)]
     fn run<N: NormalLaw, T: TangentialLaw, const KEEP: bool>(
         self,
-        normal: &N,
-        tangential: &T,
-        state: PairState<'_>,
-        dt: f64,
-        overlap_limit: f64,
-        flag_overlap: f64,
+        (normal, tangential, state, dt, overlap_limit, flag_overlap): RunArgs<'_, N, T>,
     ) -> bool {
         let n = state.pos.len();
         // Slices of one length: one bounds check per index serves all four arrays.

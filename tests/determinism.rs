@@ -95,3 +95,30 @@ fn a_run_of_many_steps_equals_as_many_single_steps_bit_for_bit() {
     let bits = crate::support::state_bits;
     assert!(bits(&a) == bits(&b), "run(300) and 300 × step() differ");
 }
+
+#[test]
+fn the_avx2_and_baseline_pair_loops_give_bit_identical_results() {
+    // The AVX2 copy is only a different encoding of the same operations (no fused
+    // multiply-adds), so a machine with AVX2 and one without follow the same trajectories.
+    use dem::forces::Encoding;
+    Encoding::set_baseline(false);
+    if Encoding::current() != Encoding::Avx2 {
+        eprintln!("this CPU has no AVX2: only the baseline pair loop exists here");
+        return;
+    }
+    let run = |baseline: bool| {
+        Encoding::set_baseline(baseline);
+        let mut w = scene();
+        let used = Encoding::current();
+        w.run(600).unwrap();
+        (w, used)
+    };
+    let (a, used_a) = run(true);
+    let (b, used_b) = run(false);
+    Encoding::set_baseline(false);
+    assert_eq!((used_a, used_b), (Encoding::Baseline, Encoding::Avx2));
+    assert!(a.contact_count() > 100, "the scene has contacts");
+    let bits = crate::support::state_bits;
+    assert!(bits(&a) == bits(&b), "the two encodings differ");
+    assert_eq!(a.pairs.history, b.pairs.history);
+}
