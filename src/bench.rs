@@ -265,12 +265,12 @@ pub fn time_steps_repeated(
         .collect();
     times.sort_by(f64::total_cmp);
     Timing {
-        particles: world.particles.len(),
+        particles: n,
         steps,
         threads: rayon::current_num_threads(),
         ns_per_particle_step: per(times[0]),
         ns_median: per(times[times.len() / 2]),
-        contacts_per_particle: world.contact_count() as f64 / world.particles.len() as f64,
+        contacts_per_particle: world.contact_count() as f64 / n as f64,
         neighbour_builds: (world.neighbour_builds - builds) / times.len() as u64,
     }
 }

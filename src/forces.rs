@@ -198,43 +198,27 @@ pub enum Encoding {
     Avx2,
 }
 
-/// 0: not chosen yet, 1: baseline, 2: AVX2.
-static ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+/// Set by [`Encoding::set_baseline`]: the baseline loop even on a CPU with AVX2.
+static FORCE_BASELINE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 impl Encoding {
-    /// The encoding the pair loop uses: AVX2 when the CPU has it, unless
-    /// [`Encoding::set_baseline`] asked for the baseline.
+    /// The encoding the pair loop uses: AVX2 when the CPU has it (std caches the detection),
+    /// unless [`Encoding::set_baseline`] asked for the baseline.
     pub fn current() -> Encoding {
-        use std::sync::atomic::Ordering::Relaxed;
-        match ENCODING.load(Relaxed) {
-            1 => Encoding::Baseline,
-            2 => Encoding::Avx2,
-            _ => {
-                let e = Encoding::detect();
-                ENCODING.store(if e == Encoding::Avx2 { 2 } else { 1 }, Relaxed);
-                e
-            }
+        if FORCE_BASELINE.load(std::sync::atomic::Ordering::Relaxed) {
+            return Encoding::Baseline;
         }
-    }
-
-    /// Use the baseline encoding from now on (`true`), or the best the CPU has (`false`). For
-    /// tests and benchmarks that compare the two.
-    pub fn set_baseline(baseline: bool) {
-        let e = if baseline {
-            Encoding::Baseline
-        } else {
-            Encoding::detect()
-        };
-        let code = if e == Encoding::Avx2 { 2 } else { 1 };
-        ENCODING.store(code, std::sync::atomic::Ordering::Relaxed);
-    }
-
-    fn detect() -> Encoding {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             return Encoding::Avx2;
         }
         Encoding::Baseline
+    }
+
+    /// Use the baseline encoding from now on (`true`), or the best the CPU has (`false`). For
+    /// tests and benchmarks that compare the two.
+    pub fn set_baseline(baseline: bool) {
+        FORCE_BASELINE.store(baseline, std::sync::atomic::Ordering::Relaxed);
     }
 }
 
