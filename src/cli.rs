@@ -146,6 +146,10 @@ pub enum Command {
         /// fastest and the median.
         #[arg(long, default_value_t = 3)]
         repeat: usize,
+        /// The pair loop's machine code, at best (default: the best this CPU has; the choice
+        /// changes the speed only, never a result).
+        #[arg(long, value_enum)]
+        pair_loop: Option<crate::forces::Encoding>,
     },
 }
 
@@ -362,7 +366,11 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             law,
             record_every,
             repeat,
+            pair_loop,
         } => {
+            use crate::forces::Encoding;
+            Encoding::limit(pair_loop.unwrap_or(Encoding::Avx512));
+            eprintln!("pair loop: {:?}", Encoding::current());
             run_bench(&n, &threads, steps, &law, record_every, repeat)?;
             Ok(ExitCode::SUCCESS)
         }

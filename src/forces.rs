@@ -28,6 +28,8 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::contact::{self, ContactHistory, NormalLaw, TangentialLaw};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::{M8, V8};
 use crate::particles::Particles;
 use crate::walls::Wall;
 
@@ -135,6 +137,12 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
         let args = (normal, tangential, state, dt, overlap_limit, flag_overlap);
         match (encoding, keep_pair_forces) {
             #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Encoding::current` returns Avx512 only when the CPU has AVX-512 F and DQ.
+            (Encoding::Avx512, true) => unsafe { b.run_avx512::<N, T, true>(args) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Encoding::Avx512, false) => unsafe { b.run_avx512::<N, T, false>(args) },
+            #[cfg(target_arch = "x86_64")]
             // SAFETY: `Encoding::current` returns Avx2 only when the CPU has AVX2.
             (Encoding::Avx2, true) => unsafe { b.run_avx2::<N, T, true>(args) },
             #[cfg(target_arch = "x86_64")]
@@ -185,40 +193,50 @@ struct Block<'a> {
 /// overlap limits.
 type RunArgs<'a, N, T> = (&'a N, &'a T, PairState<'a>, f64, f64, f64);
 
-/// Which machine code runs the pair loop. The same source and the same operations either way:
-/// AVX2 is used only for its VEX encoding (three-operand instructions, fewer register copies),
-/// not for fused multiply-adds, which would round differently. So results are bit-identical
-/// on every x86-64 machine whichever is chosen (tested), and about 5 % faster with AVX2 at
-/// N = 1950 (`benches/ab.sh`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Which machine code runs the pair loop. The same operations in the same order whichever
+/// runs — no fused multiply-adds, which would round differently — so results are bit-identical
+/// on every x86-64 machine whichever is chosen (tested). The best one the CPU has is used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
 pub enum Encoding {
-    /// Baseline x86-64 (SSE2), or the target's default elsewhere.
+    /// The scalar loop for baseline x86-64 (SSE2), or the target's default elsewhere.
     Baseline,
-    /// VEX-encoded (needs AVX2), chosen at run time when the CPU has it.
+    /// The scalar loop VEX-encoded (AVX2): three-operand instructions, fewer register copies;
+    /// about 5 % faster than the baseline at N = 1950 (`benches/ab.sh`).
     Avx2,
+    /// Eight pairs at a time in AVX-512 registers (the `lanes` module): about 22 % faster than
+    /// the AVX2 loop at N = 1950.
+    Avx512,
 }
 
-/// Set by [`Encoding::set_baseline`]: the baseline loop even on a CPU with AVX2.
-static FORCE_BASELINE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+/// Set by [`Encoding::limit`]: the best encoding allowed, as a u8 (`Encoding as u8`).
+static LIMIT: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(Encoding::Avx512 as u8);
 
 impl Encoding {
-    /// The encoding the pair loop uses: AVX2 when the CPU has it (std caches the detection),
-    /// unless [`Encoding::set_baseline`] asked for the baseline.
+    /// The encoding the pair loop uses: the best the CPU has (std caches the detection), up to
+    /// the limit set by [`Encoding::limit`].
     pub fn current() -> Encoding {
-        if FORCE_BASELINE.load(std::sync::atomic::Ordering::Relaxed) {
-            return Encoding::Baseline;
-        }
+        let limit = LIMIT.load(std::sync::atomic::Ordering::Relaxed);
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Encoding::Avx2;
+        {
+            if limit >= Encoding::Avx512 as u8
+                && std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx2")
+            {
+                return Encoding::Avx512;
+            }
+            if limit >= Encoding::Avx2 as u8 && std::arch::is_x86_feature_detected!("avx2") {
+                return Encoding::Avx2;
+            }
         }
+        let _ = limit;
         Encoding::Baseline
     }
 
-    /// Use the baseline encoding from now on (`true`), or the best the CPU has (`false`). For
-    /// tests and benchmarks that compare the two.
-    pub fn set_baseline(baseline: bool) {
-        FORCE_BASELINE.store(baseline, std::sync::atomic::Ordering::Relaxed);
+    /// Use at best `best` from now on (`Encoding::Avx512`: the best the CPU has). For tests and
+    /// benchmarks that compare the encodings.
+    pub fn limit(best: Encoding) {
+        LIMIT.store(best as u8, std::sync::atomic::Ordering::Relaxed);
     }
 }
 
@@ -234,6 +252,185 @@ impl Block<'_> {
         args: RunArgs<'_, N, T>,
     ) -> bool {
         self.run::<N, T, KEEP>(args)
+    }
+
+    /// The pair loop eight pairs at a time, compiled for AVX-512: the contacts of eight pairs
+    /// are evaluated together, one per lane ([`crate::lanes`]), with the same operations as
+    /// [`Block::run`], and their forces are then added one pair after the other in pair order.
+    /// So the result is [`Block::run`]'s bit for bit; what changes is that eight chains of
+    /// dependent operations (square root, division, the law) run side by side instead of one
+    /// after the other. The last pairs (fewer than eight) go through [`Block::run`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx2")]
+    unsafe fn run_avx512<N: NormalLaw, T: TangentialLaw, const KEEP: bool>(
+        self,
+        args: RunArgs<'_, N, T>,
+    ) -> bool {
+        use std::arch::x86_64::*;
+        let (normal, tangential, state, dt, overlap_limit, flag_overlap) = args;
+        let n = state.pos.len();
+        let (pos, vel, omega, radius) = (
+            &state.pos[..n],
+            &state.vel[..n],
+            &state.omega[..n],
+            &state.radius[..n],
+        );
+        let (first, end) = (self.first, self.first + self.force.len());
+        let split = self.pairs.len() / 8 * 8;
+        let (pairs, pairs_rest) = self.pairs.split_at(split);
+        let (history, history_rest) = self.history.split_at_mut(split);
+        let (pair_force, pair_force_rest) = self.pair_force.split_at_mut(split);
+        let force = &mut *self.force;
+        let torque = if T::ACTIVE {
+            &mut self.torque[..force.len()]
+        } else {
+            &mut *self.torque
+        };
+        let deferred = &mut *self.deferred;
+        let mut flagged = false;
+        let needs_a12 = normal.needs_a12();
+        // The particle arrays as f64, and the pair index vectors' bound.
+        let (px, vx) = (pos.as_ptr() as *const f64, vel.as_ptr() as *const f64);
+        let (ap, wp) = (radius.as_ptr(), omega.as_ptr());
+        let low32 = _mm512_set1_epi64(0xffff_ffff);
+        let bound = _mm512_set1_epi64(n as i64);
+        // History lane k at f64 offset 3k (`ContactHistory` is repr(C), 24 bytes).
+        const _: () = assert!(std::mem::size_of::<ContactHistory>() == 24);
+        let h_index = _mm512_set_epi64(21, 18, 15, 12, 9, 6, 3, 0);
+        for ((pairs, h), pf) in pairs
+            .chunks_exact(8)
+            .zip(history.chunks_exact_mut(8))
+            .zip(pair_force.chunks_exact_mut(8))
+        {
+            // SAFETY: the chunk holds eight [u32; 2], 64 bytes.
+            let ij = unsafe { _mm512_loadu_si512(pairs.as_ptr() as *const _) };
+            let (iv, jv) = (_mm512_and_si512(ij, low32), _mm512_srli_epi64::<32>(ij));
+            // One bounds check for all the gathers of the chunk.
+            let beyond = _mm512_cmpge_epu64_mask(iv, bound) | _mm512_cmpge_epu64_mask(jv, bound);
+            assert!(beyond == 0, "pair index beyond the particles");
+            let (i2, j2) = (_mm512_slli_epi64::<1>(iv), _mm512_slli_epi64::<1>(jv));
+            // SAFETY: every index is below n, the length of all four arrays; DVec2 is two f64.
+            let (xi, yi, xj, yj, ai, aj) = unsafe {
+                (
+                    V8::gather(i2, px),
+                    V8::gather(i2, px.add(1)),
+                    V8::gather(j2, px),
+                    V8::gather(j2, px.add(1)),
+                    V8::gather(iv, ap),
+                    V8::gather(jv, ap),
+                )
+            };
+            let (dx, dy) = (xi - xj, yi - yj);
+            let reach = ai + aj;
+            let dist2 = dx * dx + dy * dy;
+            let touch = dist2.lt(reach * reach);
+            flagged |= dist2.is_nan().any();
+            let dist = dist2.sqrt();
+            let inv = 1.0 / dist.max(dist.splat(f64::MIN_POSITIVE));
+            let (nx, ny) = (dx * inv, dy * inv);
+            let delta = reach - dist;
+            let deep = delta
+                .gt(delta.splat(flag_overlap))
+                .and(delta.gt(overlap_limit * ai.min(aj)));
+            flagged |= touch.and(deep).any();
+            let a12 = if needs_a12 {
+                2.0 * ai * aj / (ai + aj)
+            } else {
+                ai.splat(0.0)
+            };
+            let (li, lj) = (ai - 0.5 * delta, aj - 0.5 * delta);
+            // SAFETY: as above.
+            let (vxi, vyi, vxj, vyj) = unsafe {
+                (
+                    V8::gather(i2, vx),
+                    V8::gather(i2, vx.add(1)),
+                    V8::gather(j2, vx),
+                    V8::gather(j2, vx.add(1)),
+                )
+            };
+            let (vrx, vry) = (vxi - vxj, vyi - vyj);
+            let vn = -(vrx * nx + vry * ny);
+            let hp = h.as_ptr() as *const f64;
+            // SAFETY: the chunk holds eight histories; offsets 3k and 3k + 1 are δmax and ξ.
+            let mut delta_max = unsafe { V8::gather(h_index, hp) };
+            let (total, adhesion) = normal.force_v8(delta, vn, a12, &mut delta_max);
+            let mut xi_t = delta;
+            let mut sliding = M8(0);
+            let (fx, fy, ti, tj) = if T::ACTIVE {
+                let (tx, ty) = (-ny, nx);
+                // SAFETY: as above.
+                let (wi, wj) = unsafe { (V8::gather(iv, wp), V8::gather(jv, wp)) };
+                let vt = (vrx * tx + vry * ty) - (li * wi + lj * wj);
+                // SAFETY: as above.
+                xi_t = unsafe { V8::gather(h_index, hp.add(1)) };
+                sliding = M8((0..8).fold(0, |m, k| m | (h[k].tangential.sliding as u8) << k));
+                let ft = tangential.force_v8((total, adhesion), vt, dt, &mut xi_t, &mut sliding);
+                (
+                    total * nx + ft * tx,
+                    total * ny + ft * ty,
+                    -li * ft,
+                    -lj * ft,
+                )
+            } else {
+                (total * nx, total * ny, delta, delta)
+            };
+            let (fx, fy, ti, tj) = (fx.to_array(), fy.to_array(), ti.to_array(), tj.to_array());
+            let (dm, xs) = (delta_max.to_array(), xi_t.to_array());
+            let (i, j) = (iv_array(iv), iv_array(jv));
+            for k in 0..8 {
+                if !touch.get(k) {
+                    // Not touching (or NaN): the contact and its history end here.
+                    if N::HISTORY || T::ACTIVE {
+                        h[k] = ContactHistory::default();
+                    }
+                    if KEEP {
+                        pf[k] = DVec2::ZERO;
+                    }
+                    continue;
+                }
+                if N::HISTORY {
+                    h[k].delta_max = dm[k];
+                }
+                if T::ACTIVE {
+                    h[k].tangential.xi = xs[k];
+                    h[k].tangential.sliding = sliding.get(k);
+                }
+                let f = DVec2::new(fx[k], fy[k]);
+                if KEEP {
+                    pf[k] = f;
+                }
+                let (i, j) = (i[k] as usize, j[k] as usize);
+                force[i - first] += f;
+                if T::ACTIVE {
+                    torque[i - first] += ti[k];
+                }
+                if j < end {
+                    force[j - first] -= f;
+                    if T::ACTIVE {
+                        torque[j - first] += tj[k];
+                    }
+                } else {
+                    deferred.push(Deferred {
+                        j: j as u32,
+                        force: -f,
+                        torque: tj[k],
+                    });
+                }
+            }
+        }
+        let rest = Block {
+            first,
+            pairs: pairs_rest,
+            history: history_rest,
+            pair_force: pair_force_rest,
+            force,
+            torque,
+            deferred,
+        };
+        flagged | rest.run::<N, T, KEEP>(args)
     }
 
     #[inline(always)]
@@ -434,4 +631,14 @@ pub fn wall_forces<N: NormalLaw, T: TangentialLaw>(
     w.force = total;
     w.virial = virial;
     w.worst_overlap = worst;
+}
+
+/// The eight 64-bit lanes of an index vector.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn iv_array(v: std::arch::x86_64::__m512i) -> [u64; 8] {
+    let mut a = [0u64; 8];
+    // SAFETY: only called where AVX-512 is (inside `run_avx512`); `a` holds 64 bytes.
+    unsafe { std::arch::x86_64::_mm512_storeu_si512(a.as_mut_ptr() as *mut _, v) };
+    a
 }

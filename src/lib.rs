@@ -34,6 +34,7 @@ pub mod diagnostics;
 pub mod fields;
 pub mod forces;
 pub mod integrate;
+pub mod lanes;
 pub mod measure;
 pub mod monitor;
 pub mod neighbours;

@@ -10,6 +10,20 @@ use dem::DVec2;
 /// 12 000 disks (enough that every parallel loop splits), Luding with cohesion and friction,
 /// gravity, a stress-controlled lid, random velocities.
 fn scene() -> World {
+    scene_with(ContactLaw {
+        normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 2e4, 0.1, Some(0.05))),
+        friction: Some(CoulombFriction {
+            kt: 2e4,
+            gamma_t: 0.01,
+            mu_s: 0.5,
+            mu_d: 0.4,
+            load: FrictionLoad::NetPlusAdhesion,
+        }),
+    })
+}
+
+/// The scene of [`scene`] with another contact law.
+fn scene_with(law: ContactLaw) -> World {
     let side = 0.35;
     let (pos, rad) =
         random_disks(12_000, 0.5e-3, 1.5e-3, DVec2::ZERO, DVec2::splat(side), 11).unwrap();
@@ -25,16 +39,6 @@ fn scene() -> World {
             3.0 * std::f64::consts::PI * a * a,
         );
     }
-    let law = ContactLaw {
-        normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 2e4, 0.1, Some(0.05))),
-        friction: Some(CoulombFriction {
-            kt: 2e4,
-            gamma_t: 0.01,
-            mu_s: 0.5,
-            mu_d: 0.4,
-            load: FrictionLoad::NetPlusAdhesion,
-        }),
-    };
     let walls = vec![
         Wall::new("left", DVec2::ZERO, DVec2::X, law),
         Wall::new("right", DVec2::new(side, 0.0), -DVec2::X, law),
@@ -97,28 +101,69 @@ fn a_run_of_many_steps_equals_as_many_single_steps_bit_for_bit() {
 }
 
 #[test]
-fn the_avx2_and_baseline_pair_loops_give_bit_identical_results() {
-    // The AVX2 copy is only a different encoding of the same operations (no fused
-    // multiply-adds), so a machine with AVX2 and one without follow the same trajectories.
+fn every_encoding_of_the_pair_loop_gives_bit_identical_results() {
+    // The AVX2 loop is the scalar loop VEX-encoded; the AVX-512 loop evaluates eight pairs per
+    // instruction. Both use the scalar loop's operations in its order (no fused multiply-adds),
+    // so machines with and without them follow the same trajectories. Each law takes its own
+    // path through the vector loop (branch-free forms, or lane by lane for φf and kt = 0).
+    use dem::contact::LinearNormal;
     use dem::forces::Encoding;
-    Encoding::set_baseline(false);
-    if Encoding::current() != Encoding::Avx2 {
-        eprintln!("this CPU has no AVX2: only the baseline pair loop exists here");
+    let friction = CoulombFriction {
+        kt: 2e4,
+        gamma_t: 0.01,
+        mu_s: 0.5,
+        mu_d: 0.4,
+        load: FrictionLoad::NetPlusAdhesion,
+    };
+    let luding = LudingNormal::new(5e4, 1e5, 2e4, 0.1, None);
+    let laws = [
+        ("Luding, φf, cohesion, friction", scene().law),
+        ("Luding, cohesion, friction", ContactLaw {
+            normal: NormalModel::Luding(luding),
+            friction: Some(friction),
+        }),
+        ("Luding, frictionless", ContactLaw {
+            normal: NormalModel::Luding(luding),
+            friction: None,
+        }),
+        ("linear, friction on |f_n|", ContactLaw {
+            normal: NormalModel::Linear(LinearNormal { k: 1e5, gamma: 0.1 }),
+            friction: Some(CoulombFriction {
+                load: FrictionLoad::AbsoluteNet,
+                ..friction
+            }),
+        }),
+        ("Luding, viscous friction (kt = 0)", ContactLaw {
+            normal: NormalModel::Luding(luding),
+            friction: Some(CoulombFriction { kt: 0.0, ..friction }),
+        }),
+    ];
+    Encoding::limit(Encoding::Avx512);
+    let best = Encoding::current();
+    if best == Encoding::Baseline {
+        eprintln!("this CPU has neither AVX2 nor AVX-512: only the baseline pair loop exists here");
         return;
     }
-    let run = |baseline: bool| {
-        Encoding::set_baseline(baseline);
-        let mut w = scene();
-        let used = Encoding::current();
-        w.run(600).unwrap();
-        (w, used)
-    };
-    let (a, used_a) = run(true);
-    let (b, used_b) = run(false);
-    Encoding::set_baseline(false);
-    assert_eq!((used_a, used_b), (Encoding::Baseline, Encoding::Avx2));
-    assert!(a.contact_count() > 100, "the scene has contacts");
-    let bits = crate::support::state_bits;
-    assert!(bits(&a) == bits(&b), "the two encodings differ");
-    assert_eq!(a.pairs.history, b.pairs.history);
+    let encodings: Vec<Encoding> = [Encoding::Baseline, Encoding::Avx2, Encoding::Avx512]
+        .into_iter()
+        .filter(|&e| e <= best)
+        .collect();
+    for (name, law) in laws {
+        let run = |e: Encoding| {
+            Encoding::limit(e);
+            let mut w = scene_with(law);
+            assert_eq!(Encoding::current(), e);
+            w.run(600).unwrap();
+            w
+        };
+        let worlds: Vec<World> = encodings.iter().map(|&e| run(e)).collect();
+        Encoding::limit(Encoding::Avx512);
+        let a = &worlds[0];
+        assert!(a.contact_count() > 100, "{name}: the scene has contacts");
+        let bits = crate::support::state_bits;
+        for (e, b) in encodings.iter().zip(&worlds).skip(1) {
+            assert!(bits(a) == bits(b), "{name}: {e:?} differs from the baseline");
+            assert_eq!(a.pairs.history, b.pairs.history, "{name}: {e:?} history");
+        }
+    }
 }

@@ -8,6 +8,40 @@
 //! with no drift of ξ out of the plane.
 
 use super::normal::NormalForce;
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::{M8, V8};
+
+/// [`TangentialLaw::force`] lane by lane, for [`TangentialLaw::force_v8`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn lane_by_lane<T: TangentialLaw + ?Sized>(
+    law: &T,
+    (total, adhesion): (V8, V8),
+    vt: V8,
+    dt: f64,
+    xi: &mut V8,
+    sliding: &mut M8,
+) -> V8 {
+    let (n, a, v) = (total.to_array(), adhesion.to_array(), vt.to_array());
+    let mut x = xi.to_array();
+    let (mut ft, mut s) = ([0.0; 8], 0u8);
+    for k in 0..8 {
+        let normal = NormalForce {
+            total: n[k],
+            adhesion: a[k],
+        };
+        let mut h = TangentialHistory {
+            xi: x[k],
+            sliding: sliding.get(k),
+        };
+        ft[k] = law.force(normal, v[k], dt, &mut h).ft;
+        x[k] = h.xi;
+        s |= (h.sliding as u8) << k;
+    }
+    *xi = vt.like(x);
+    *sliding = M8(s);
+    vt.like(ft)
+}
 
 /// Which normal load bounds friction when the contact is cohesive (§3.1, §7.3).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
@@ -28,6 +62,7 @@ pub enum FrictionLoad {
 
 /// Per-contact tangential history.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[repr(C)]
 pub struct TangentialHistory {
     /// Spring length ξ along t, m.
     pub xi: f64,
@@ -58,6 +93,15 @@ pub trait TangentialLaw: Sync + Send {
         dt: f64,
         h: &mut TangentialHistory,
     ) -> TangentialForce;
+    /// [`TangentialLaw::force`] of eight contacts at once (the lanes of the vector pair loop),
+    /// with the normal force as its two parts `total` and `adhesion`; returns f_t. The default
+    /// calls `force` lane by lane; a law may override it with a branch-free form of the same
+    /// operations (the same results bit for bit).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn force_v8(&self, normal: (V8, V8), vt: V8, dt: f64, xi: &mut V8, sliding: &mut M8) -> V8 {
+        lane_by_lane(self, normal, vt, dt, xi, sliding)
+    }
     /// Spring stiffness kt, N/m (0 when absent).
     fn stiffness(&self) -> f64;
 }
@@ -164,6 +208,36 @@ impl TangentialLaw for CoulombFriction {
                 sliding: false,
             }
         }
+    }
+
+    /// With a spring (kt > 0) branch-free: both the sticking and the sliding force are formed
+    /// and the Coulomb test selects; the same operations as [`CoulombFriction::force`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn force_v8(&self, normal: (V8, V8), vt: V8, dt: f64, xi: &mut V8, sliding: &mut M8) -> V8 {
+        if self.kt == 0.0 {
+            return lane_by_lane(self, normal, vt, dt, xi, sliding);
+        }
+        let (total, adhesion) = normal;
+        let load = match self.load {
+            FrictionLoad::NetPlusAdhesion => (total + adhesion).max(vt.splat(0.0)),
+            FrictionLoad::AbsoluteNet => total.abs(),
+        };
+        let dynamic_limit = self.mu_d * load;
+        let spring = *xi + vt * dt;
+        let trial = -self.kt * spring - self.gamma_t * vt;
+        let size = trial.abs();
+        let slides = sliding.select_mask(size.ge(dynamic_limit), size.gt(self.mu_s * load));
+        let reset = dynamic_limit.copysign(trial);
+        // Only when some lane slides: the division is the dearest operation here.
+        if slides.any() {
+            let spring_reset = -(reset + self.gamma_t * vt) / self.kt;
+            *xi = slides.select(spring_reset, spring);
+        } else {
+            *xi = spring;
+        }
+        *sliding = slides;
+        slides.select(reset, trial)
     }
 
     fn stiffness(&self) -> f64 {

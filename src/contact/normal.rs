@@ -4,6 +4,30 @@
 //! with the linear law compiles to a loop without any history or branch logic of Luding's law.
 //! Symbols and sections (§) refer to `contact-model.md`.
 
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::V8;
+
+/// [`NormalLaw::force`] lane by lane, for [`NormalLaw::force_v8`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn lane_by_lane<N: NormalLaw + ?Sized>(
+    law: &N,
+    delta: V8,
+    vn: V8,
+    a12: V8,
+    delta_max: &mut V8,
+) -> (V8, V8) {
+    let (d, v, a) = (delta.to_array(), vn.to_array(), a12.to_array());
+    let mut m = delta_max.to_array();
+    let (mut total, mut adhesion) = ([0.0; 8], [0.0; 8]);
+    for k in 0..8 {
+        let f = law.force(d[k], v[k], a[k], &mut m[k]);
+        (total[k], adhesion[k]) = (f.total, f.adhesion);
+    }
+    *delta_max = delta.like(m);
+    (delta.like(total), delta.like(adhesion))
+}
+
 /// The normal force of one contact, split so the friction part can be given the load it needs
 /// explicitly (no hidden data flow between the parts).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -30,6 +54,16 @@ pub trait NormalLaw: Sync + Send {
     /// Force for overlap `delta > 0` (m) and normal approach speed `vn = dδ/dt` (m/s), for a
     /// contact with reduced radius `a12 = 2 a_i a_j/(a_i + a_j)` (m, `2a` for a wall).
     fn force(&self, delta: f64, vn: f64, a12: f64, delta_max: &mut f64) -> NormalForce;
+
+    /// [`NormalLaw::force`] of eight contacts at once, one per lane of the vector pair loop:
+    /// (total, adhesion). Lanes whose pair does not touch carry meaningless values and are
+    /// discarded by the caller. The default calls `force` lane by lane; a law may override it
+    /// with a branch-free form of the same operations, which gives the same results bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn force_v8(&self, delta: V8, vn: V8, a12: V8, delta_max: &mut V8) -> (V8, V8) {
+        lane_by_lane(self, delta, vn, a12, delta_max)
+    }
 
     /// Recoverable elastic energy stored in a contact at overlap `delta` with history
     /// `delta_max`, J. Used for energy bookkeeping and blow-up detection, not in the step.
@@ -65,6 +99,12 @@ impl NormalLaw for LinearNormal {
             total: self.k * delta + self.gamma * vn,
             adhesion: 0.0,
         }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn force_v8(&self, delta: V8, vn: V8, _a12: V8, _delta_max: &mut V8) -> (V8, V8) {
+        (self.k * delta + self.gamma * vn, delta.splat(0.0))
     }
 
     fn elastic_energy(&self, delta: f64, _delta_max: f64, _a12: f64) -> f64 {
@@ -217,9 +257,14 @@ impl LudingNormal {
     /// with nothing capped and the adhesive root linear, δmax = (k2 + kc)/(k2 − k1)·δ (§2.4).
     #[inline(always)]
     fn hysteretic_constant_k2(&self, delta: f64, delta_max: &mut f64) -> f64 {
-        if delta > *delta_max {
-            *delta_max = delta;
-        }
+        // δmax = max(δ, δmax) as a select and an unconditional store, not a branch: whether a
+        // contact is loading or unloading changes from step to step (≈ 13 % mispredicted).
+        // The same value as `if δ > δmax { δmax = δ }` (δ is finite here).
+        *delta_max = if delta > *delta_max {
+            delta
+        } else {
+            *delta_max
+        };
         let f = self.k2 * (delta - self.plastic_fraction * *delta_max);
         let f_adhesive = -self.kc * delta;
         if f >= f_adhesive {
@@ -259,6 +304,23 @@ impl NormalLaw for LudingNormal {
             total: f_hys + self.gamma * vn,
             adhesion: self.kc * delta,
         }
+    }
+
+    /// The constant-k2 law (no φf) branch-free, the same operations as
+    /// [`LudingNormal::hysteretic`]; with φf lane by lane (its k2(δmax) branch is rare).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn force_v8(&self, delta: V8, vn: V8, a12: V8, delta_max: &mut V8) -> (V8, V8) {
+        if self.phi_f.is_some() {
+            return lane_by_lane(self, delta, vn, a12, delta_max);
+        }
+        let dmax = delta.gt(*delta_max).select(delta, *delta_max);
+        let f = self.k2 * (delta - self.plastic_fraction * dmax);
+        let f_adhesive = -self.kc * delta;
+        let repulsive = f.ge(f_adhesive);
+        *delta_max = repulsive.select(dmax, self.adhesive_ratio * delta);
+        let f_hys = repulsive.select(f, f_adhesive);
+        (f_hys + self.gamma * vn, self.kc * delta)
     }
 
     /// The energy of the spring the contact currently sits on: the k2 line through δ0 with
