@@ -18,10 +18,11 @@ echo "ns per particle-step, fastest (median); old and new at the same time on co
 for k in $(seq "$rounds"); do
   for c in 0 1; do
     # shellcheck disable=SC2086
-    taskset -c $c "$a" bench $args > "$tmp/a" &
+    taskset -c $c "$a" bench $args > "$tmp/a" 2> "$tmp/a.err" &
     # shellcheck disable=SC2086
-    taskset -c $((1 - c)) "$b" bench $args > "$tmp/b" &
+    taskset -c $((1 - c)) "$b" bench $args > "$tmp/b" 2> "$tmp/b.err" &
     wait
+    for x in a b; do [ -s "$tmp/$x" ] || { cat "$tmp/$x.err" >&2; exit 1; }; done
     echo "old (core $c):       $(row "$tmp/a")"
     echo "new (core $((1 - c))):       $(row "$tmp/b")"
   done
