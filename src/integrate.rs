@@ -19,56 +19,163 @@ const MIN_LEN: usize = 4096;
 /// separate kick and drift, so the result is identical; only the memory traffic is less.
 /// `kicks` = 2 applies the previous step's second half kick first (the same addition, in the
 /// same pass).
+///
+/// The particles go in chunks of [`MIN_LEN`] (over the threads when there are several), each
+/// through one loop over plain f64 arrays that the compiler vectorises — with AVX-512 when the
+/// CPU has it and [`crate::forces::Encoding`] allows it, the same operations either way (a
+/// maximum does not depend on the order it is taken in), so the result is too.
 pub fn kick_drift(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64 {
-    let h = 0.5 * dt;
-    let move2 = |(((x, v), f), im): Translate<'_>| {
-        let dv = *f * (im * h);
-        if kicks == 2 {
-            *v += dv;
-        }
-        *v += dv;
-        *f = DVec2::ZERO;
-        *x += *v * dt;
-        v.length_squared()
-    };
-    let max_speed2 = translate(p, move2);
-    let angle = |(a, w): (&mut f64, &f64)| *a += w * dt;
-    if rotation {
-        let spin = |(((w, t), ii), a): (((&mut f64, &mut f64), &f64), &mut f64)| {
-            let dw = *t * ii * h;
-            if kicks == 2 {
-                *w += dw;
-            }
-            *w += dw;
-            *t = 0.0;
-            *a += *w * dt;
-        };
-        if rayon::current_num_threads() == 1 {
-            p.omega
-                .iter_mut()
-                .zip(p.torque.iter_mut())
-                .zip(&p.inv_inertia)
-                .zip(p.angle.iter_mut())
-                .for_each(spin);
-        } else {
-            p.omega
-                .par_iter_mut()
-                .zip(p.torque.par_iter_mut())
-                .zip(p.inv_inertia.par_iter())
-                .zip(p.angle.par_iter_mut())
-                .with_min_len(MIN_LEN)
-                .for_each(spin);
-        }
-    } else if rayon::current_num_threads() == 1 {
-        p.angle.iter_mut().zip(&p.omega).for_each(angle);
+    let n = p.len();
+    let Particles {
+        pos,
+        vel,
+        force,
+        inv_mass,
+        omega,
+        torque,
+        inv_inertia,
+        angle,
+        ..
+    } = p;
+    // Split every array at the same chunk boundaries: each chunk gets its own slices.
+    let (mut x, mut v, mut f) = (flat(pos), flat(vel), flat(force));
+    let (mut im, mut w, mut a) = (&inv_mass[..], &mut omega[..], &mut angle[..]);
+    let (mut t, mut ii): (&mut [f64], &[f64]) = if rotation {
+        (&mut torque[..], &inv_inertia[..])
     } else {
-        p.angle
-            .par_iter_mut()
-            .zip(p.omega.par_iter())
-            .with_min_len(MIN_LEN)
-            .for_each(angle);
+        (&mut [], &[])
+    };
+    let mut chunks = Vec::with_capacity(n.div_ceil(MIN_LEN));
+    while !im.is_empty() {
+        let m = MIN_LEN.min(im.len());
+        let (x0, x1) = std::mem::take(&mut x).split_at_mut(2 * m);
+        let (v0, v1) = std::mem::take(&mut v).split_at_mut(2 * m);
+        let (f0, f1) = std::mem::take(&mut f).split_at_mut(2 * m);
+        let (im0, im1) = im.split_at(m);
+        let (w0, w1) = std::mem::take(&mut w).split_at_mut(m);
+        let (a0, a1) = std::mem::take(&mut a).split_at_mut(m);
+        let mt = if rotation { m } else { 0 };
+        let (t0, t1) = std::mem::take(&mut t).split_at_mut(mt);
+        let (ii0, ii1) = ii.split_at(mt);
+        chunks.push(KickArgs {
+            x: x0,
+            v: v0,
+            f: f0,
+            im: im0,
+            w: w0,
+            a: a0,
+            t: t0,
+            ii: ii0,
+            dt,
+            kicks,
+        });
+        (x, v, f, im, w, a, t, ii) = (x1, v1, f1, im1, w1, a1, t1, ii1);
+    }
+    let encoding = crate::forces::Encoding::current();
+    let run = |args: KickArgs<'_>| {
+        #[cfg(target_arch = "x86_64")]
+        if encoding == crate::forces::Encoding::Avx512 {
+            // SAFETY: `Encoding::current` returns Avx512 only when the CPU has AVX-512.
+            return unsafe { kick_drift_avx512(args) };
+        }
+        let _ = encoding;
+        kick_drift_chunk(args)
+    };
+    if rayon::current_num_threads() == 1 || chunks.len() == 1 {
+        chunks.into_iter().map(run).fold(0.0, f64::max)
+    } else {
+        chunks
+            .into_par_iter()
+            .map(run)
+            .reduce(|| 0.0, f64::max)
+    }
+}
+
+/// One chunk of [`kick_drift`]: x, v, F as flat (x, y) arrays, 1/m, ω, θ, and τ with 1/I when
+/// the particles rotate (empty when not).
+struct KickArgs<'a> {
+    x: &'a mut [f64],
+    v: &'a mut [f64],
+    f: &'a mut [f64],
+    im: &'a [f64],
+    w: &'a mut [f64],
+    a: &'a mut [f64],
+    t: &'a mut [f64],
+    ii: &'a [f64],
+    dt: f64,
+    kicks: u32,
+}
+
+/// [`kick_drift_chunk`] compiled for AVX-512.
+///
+/// # Safety
+/// The CPU must support AVX-512 F and DQ.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx2")]
+unsafe fn kick_drift_avx512(args: KickArgs<'_>) -> f64 {
+    kick_drift_chunk(args)
+}
+
+/// The loops of [`kick_drift`] over one chunk: the operations of the DVec2 form
+/// (`v += F·(h/m)`, `x += v·Δt`, |v|² = vx² + vy²) component by component.
+#[inline(always)]
+fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
+    let KickArgs {
+        x,
+        v,
+        f,
+        im,
+        w,
+        a,
+        t,
+        ii,
+        dt,
+        kicks,
+    } = args;
+    let h = 0.5 * dt;
+    let n = im.len();
+    let (x, v, f) = (&mut x[..2 * n], &mut v[..2 * n], &mut f[..2 * n]);
+    let mut max_speed2 = 0.0f64;
+    for k in 0..n {
+        let s = im[k] * h;
+        let (dvx, dvy) = (f[2 * k] * s, f[2 * k + 1] * s);
+        let (mut vx, mut vy) = (v[2 * k], v[2 * k + 1]);
+        if kicks == 2 {
+            vx += dvx;
+            vy += dvy;
+        }
+        vx += dvx;
+        vy += dvy;
+        (v[2 * k], v[2 * k + 1]) = (vx, vy);
+        (f[2 * k], f[2 * k + 1]) = (0.0, 0.0);
+        x[2 * k] += vx * dt;
+        x[2 * k + 1] += vy * dt;
+        max_speed2 = max_speed2.max(vx * vx + vy * vy);
+    }
+    let (w, a) = (&mut w[..n], &mut a[..n]);
+    if t.len() == n && ii.len() == n {
+        for k in 0..n {
+            let dw = t[k] * ii[k] * h;
+            if kicks == 2 {
+                w[k] += dw;
+            }
+            w[k] += dw;
+            t[k] = 0.0;
+            a[k] += w[k] * dt;
+        }
+    } else {
+        for k in 0..n {
+            a[k] += w[k] * dt;
+        }
     }
     max_speed2
+}
+
+/// A slice of DVec2 as its 2n f64 (x0, y0, x1, y1, …).
+fn flat(v: &mut [DVec2]) -> &mut [f64] {
+    // SAFETY: DVec2 is `repr(C)` of two f64 (glam), so n of them are 2n f64 with the same
+    // alignment, and the borrow is carried over.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut f64, 2 * v.len()) }
 }
 
 /// The largest squared distance of a particle from its position in `reference`, m² (∞ when
@@ -85,31 +192,6 @@ pub fn max_displacement2(pos: &[DVec2], reference: &[DVec2]) -> f64 {
             .zip(reference.par_iter())
             .with_min_len(MIN_LEN)
             .map(d2)
-            .reduce(|| 0.0, f64::max)
-    }
-}
-
-type Translate<'a> = (((&'a mut DVec2, &'a mut DVec2), &'a mut DVec2), &'a f64);
-
-/// Applies `f` to (x, v, F, 1/m) of every particle and returns the largest result (a maximum:
-/// the same for any split over threads).
-fn translate(p: &mut Particles, f: impl Fn(Translate<'_>) -> f64 + Sync + Send) -> f64 {
-    if rayon::current_num_threads() == 1 {
-        p.pos
-            .iter_mut()
-            .zip(p.vel.iter_mut())
-            .zip(p.force.iter_mut())
-            .zip(&p.inv_mass)
-            .map(f)
-            .fold(0.0, f64::max)
-    } else {
-        p.pos
-            .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(p.force.par_iter_mut())
-            .zip(p.inv_mass.par_iter())
-            .with_min_len(MIN_LEN)
-            .map(f)
             .reduce(|| 0.0, f64::max)
     }
 }
