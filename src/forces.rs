@@ -37,8 +37,9 @@ use crate::walls::Wall;
 /// order of additions is too. 2048 disks (≈ 130 kB of the state the loop reads) fit in L2.
 pub const BLOCK: usize = 2048;
 
-/// From this many particles on (about 10 MB of state, beyond L2) the AVX-512 pair loop
-/// prefetches the j side of the pairs ahead.
+/// From this many particles on (about 8 MB of state, beyond L2) the AVX-512 pair loop
+/// prefetches the j side of the pairs ahead: −6.5 % at N = 10⁶, none at 5·10⁴, +3 % at 1950
+/// where everything is in L2 (`benches/ab.sh`).
 const PREFETCH_FROM: usize = 20_000;
 
 /// The share of a cross pair for its j, added after the parallel loop.
@@ -213,7 +214,8 @@ pub enum Encoding {
 }
 
 /// Set by [`Encoding::limit`]: the best encoding allowed, as a u8 (`Encoding as u8`).
-static LIMIT: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(Encoding::Avx512 as u8);
+static LIMIT: std::sync::atomic::AtomicU8 =
+    std::sync::atomic::AtomicU8::new(Encoding::Avx512 as u8);
 
 impl Encoding {
     /// The encoding the pair loop uses: the best the CPU has (std caches the detection), up to
@@ -305,8 +307,8 @@ impl Block<'_> {
         const _: () = assert!(std::mem::size_of::<ContactHistory>() == 24);
         let h_index = _mm512_set_epi64(21, 18, 15, 12, 9, 6, 3, 0);
         let all_pairs = pairs;
-        // Measured (benches/ab.sh): −7 % at N = 10⁶, +3 % at N = 1950, where all is in L2.
         let prefetch = n >= PREFETCH_FROM;
+        let fp = force.as_ptr() as *const f64;
         for (c, ((pairs, h), pf)) in pairs
             .chunks_exact(8)
             .zip(history.chunks_exact_mut(8))
@@ -315,16 +317,17 @@ impl Block<'_> {
         {
             // Beyond the caches the j side's state arrives late: fetch it 64 pairs ahead.
             const AHEAD: usize = 64;
-            if !prefetch {
-            } else if let Some(next) = all_pairs.get(8 * c + AHEAD..8 * c + AHEAD + 8) {
-                let fp = force.as_ptr() as *const f64;
-                for &[_, j] in next {
-                    let j = (j as usize).min(n - 1);
-                    // SAFETY: j < n; a prefetch has no other effect.
-                    unsafe {
-                        _mm_prefetch::<_MM_HINT_T0>(px.add(2 * j) as *const i8);
-                        _mm_prefetch::<_MM_HINT_T0>(vx.add(2 * j) as *const i8);
-                        _mm_prefetch::<_MM_HINT_T0>(fp.wrapping_add(2 * j.wrapping_sub(first)) as *const i8);
+            if prefetch {
+                if let Some(next) = all_pairs.get(8 * c + AHEAD..8 * c + AHEAD + 8) {
+                    for &[_, j] in next {
+                        let j = (j as usize).min(n - 1);
+                        let f = fp.wrapping_add(2 * j.wrapping_sub(first));
+                        // SAFETY: j < n; a prefetch reads nothing and cannot fault.
+                        unsafe {
+                            _mm_prefetch::<_MM_HINT_T0>(px.add(2 * j) as *const i8);
+                            _mm_prefetch::<_MM_HINT_T0>(vx.add(2 * j) as *const i8);
+                            _mm_prefetch::<_MM_HINT_T0>(f as *const i8);
+                        }
                     }
                 }
             }

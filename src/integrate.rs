@@ -84,10 +84,7 @@ pub fn kick_drift(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64
     if rayon::current_num_threads() == 1 || chunks.len() == 1 {
         chunks.into_iter().map(run).fold(0.0, f64::max)
     } else {
-        chunks
-            .into_par_iter()
-            .map(run)
-            .reduce(|| 0.0, f64::max)
+        chunks.into_par_iter().map(run).reduce(|| 0.0, f64::max)
     }
 }
 

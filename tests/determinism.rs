@@ -118,25 +118,40 @@ fn every_encoding_of_the_pair_loop_gives_bit_identical_results() {
     let luding = LudingNormal::new(5e4, 1e5, 2e4, 0.1, None);
     let laws = [
         ("Luding, φf, cohesion, friction", scene().law),
-        ("Luding, cohesion, friction", ContactLaw {
-            normal: NormalModel::Luding(luding),
-            friction: Some(friction),
-        }),
-        ("Luding, frictionless", ContactLaw {
-            normal: NormalModel::Luding(luding),
-            friction: None,
-        }),
-        ("linear, friction on |f_n|", ContactLaw {
-            normal: NormalModel::Linear(LinearNormal { k: 1e5, gamma: 0.1 }),
-            friction: Some(CoulombFriction {
-                load: FrictionLoad::AbsoluteNet,
-                ..friction
-            }),
-        }),
-        ("Luding, viscous friction (kt = 0)", ContactLaw {
-            normal: NormalModel::Luding(luding),
-            friction: Some(CoulombFriction { kt: 0.0, ..friction }),
-        }),
+        (
+            "Luding, cohesion, friction",
+            ContactLaw {
+                normal: NormalModel::Luding(luding),
+                friction: Some(friction),
+            },
+        ),
+        (
+            "Luding, frictionless",
+            ContactLaw {
+                normal: NormalModel::Luding(luding),
+                friction: None,
+            },
+        ),
+        (
+            "linear, friction on |f_n|",
+            ContactLaw {
+                normal: NormalModel::Linear(LinearNormal { k: 1e5, gamma: 0.1 }),
+                friction: Some(CoulombFriction {
+                    load: FrictionLoad::AbsoluteNet,
+                    ..friction
+                }),
+            },
+        ),
+        (
+            "Luding, viscous friction (kt = 0)",
+            ContactLaw {
+                normal: NormalModel::Luding(luding),
+                friction: Some(CoulombFriction {
+                    kt: 0.0,
+                    ..friction
+                }),
+            },
+        ),
     ];
     Encoding::limit(Encoding::Avx512);
     let best = Encoding::current();
@@ -162,7 +177,10 @@ fn every_encoding_of_the_pair_loop_gives_bit_identical_results() {
         assert!(a.contact_count() > 100, "{name}: the scene has contacts");
         let bits = crate::support::state_bits;
         for (e, b) in encodings.iter().zip(&worlds).skip(1) {
-            assert!(bits(a) == bits(b), "{name}: {e:?} differs from the baseline");
+            assert!(
+                bits(a) == bits(b),
+                "{name}: {e:?} differs from the baseline"
+            );
             assert_eq!(a.pairs.history, b.pairs.history, "{name}: {e:?} history");
         }
     }

@@ -11,7 +11,8 @@ use dem::lanes::{M8, V8};
 use proptest::prelude::*;
 
 fn avx512() -> bool {
-    std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq")
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512dq")
 }
 
 /// A value from the awkward corners as often as from the bulk.
@@ -49,7 +50,9 @@ fn x86_min(x: f64, y: f64) -> f64 {
 }
 
 fn same(a: [f64; 8], b: [f64; 8]) -> bool {
-    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    a.iter()
+        .zip(&b)
+        .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
 }
 
 proptest! {
