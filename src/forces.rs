@@ -27,7 +27,7 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::contact::{self, ContactHistory, NormalLaw, TangentialLaw};
+use crate::contact::{self, ContactHistory, NormalLaw, PackedHistory, TangentialLaw};
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::{M8, V8};
 use crate::particles::Particles;
@@ -78,7 +78,7 @@ pub struct PairArrays<'a> {
     /// (i, j), sorted.
     pub pairs: &'a [[u32; 2]],
     /// Contact history per pair.
-    pub history: &'a mut [ContactHistory],
+    pub history: &'a mut [PackedHistory],
     /// Force on i per pair, N.
     pub force: &'a mut [DVec2],
     /// Pair ranges of the blocks.
@@ -187,7 +187,7 @@ fn add_deferred(scratch: &Scratch, force: &mut [DVec2], torque: &mut [f64], fric
 struct Block<'a> {
     first: usize,
     pairs: &'a [[u32; 2]],
-    history: &'a mut [ContactHistory],
+    history: &'a mut [PackedHistory],
     pair_force: &'a mut [DVec2],
     force: &'a mut [DVec2],
     torque: &'a mut [f64],
@@ -303,9 +303,18 @@ impl Block<'_> {
         let (ap, wp) = (radius.as_ptr(), omega.as_ptr());
         let low32 = _mm512_set1_epi64(0xffff_ffff);
         let bound = _mm512_set1_epi64(n as i64);
-        // History lane k at f64 offset 3k (`ContactHistory` is repr(C), 24 bytes).
-        const _: () = assert!(std::mem::size_of::<ContactHistory>() == 24);
-        let h_index = _mm512_set_epi64(21, 18, 15, 12, 9, 6, 3, 0);
+        // Eight histories are 16 f64 (`PackedHistory` is repr(C): signed δmax, ξ): two loads,
+        // then the even and the odd f64 apart; the same permutations put them back.
+        const _: () = assert!(std::mem::size_of::<PackedHistory>() == 16);
+        let (even, odd) = (
+            _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0),
+            _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1),
+        );
+        let (low, high) = (
+            _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0),
+            _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4),
+        );
+        let history_kept = N::HISTORY || T::ACTIVE;
         let all_pairs = pairs;
         let prefetch = n >= PREFETCH_FROM;
         let fp = force.as_ptr() as *const f64;
@@ -379,20 +388,28 @@ impl Block<'_> {
             };
             let (vrx, vry) = (vxi - vxj, vyi - vyj);
             let vn = -(vrx * nx + vry * ny);
-            let hp = h.as_ptr() as *const f64;
-            // SAFETY: the chunk holds eight histories; offsets 3k and 3k + 1 are δmax and ξ.
-            let mut delta_max = unsafe { V8::gather(h_index, hp) };
+            let hp = h.as_mut_ptr() as *mut f64;
+            // SAFETY: the chunk holds eight 16-byte histories, 16 f64.
+            let (signed, mut xi_t) = unsafe {
+                if history_kept {
+                    let (a, b) = (_mm512_loadu_pd(hp), _mm512_loadu_pd(hp.add(8)));
+                    (
+                        _mm512_permutex2var_pd(a, even, b),
+                        V8::from_raw(_mm512_permutex2var_pd(a, odd, b)),
+                    )
+                } else {
+                    (_mm512_setzero_pd(), V8::from_raw(_mm512_setzero_pd()))
+                }
+            };
+            let mut sliding = M8(_mm512_movepi64_mask(_mm512_castpd_si512(signed)));
+            // SAFETY: this function runs only where AVX-512 is.
+            let mut delta_max = unsafe { V8::from_raw(signed) }.abs();
             let (total, adhesion) = normal.force_v8(delta, vn, a12, &mut delta_max);
-            let mut xi_t = delta;
-            let mut sliding = M8(0);
             let (fx, fy, ti, tj) = if T::ACTIVE {
                 let (tx, ty) = (-ny, nx);
                 // SAFETY: as above.
                 let (wi, wj) = unsafe { (V8::gather(iv, wp), V8::gather(jv, wp)) };
                 let vt = (vrx * tx + vry * ty) - (li * wi + lj * wj);
-                // SAFETY: as above.
-                xi_t = unsafe { V8::gather(h_index, hp.add(1)) };
-                sliding = M8((0..8).fold(0, |m, k| m | (h[k].tangential.sliding as u8) << k));
                 let ft = tangential.force_v8((total, adhesion), vt, dt, &mut xi_t, &mut sliding);
                 (
                     total * nx + ft * tx,
@@ -403,26 +420,30 @@ impl Block<'_> {
             } else {
                 (total * nx, total * ny, delta, delta)
             };
+            if history_kept {
+                // The new histories; a pair that does not touch ends its contact (zero, not
+                // sliding). A law without δmax (linear) or without friction passes on what it
+                // was given, as the scalar loop leaves it.
+                let zero = delta.splat(0.0);
+                let dm = touch.select(delta_max, zero);
+                let xs = touch.select(xi_t, zero);
+                // Sliding sets δmax's sign bit (`PackedHistory::pack`).
+                let signed = sliding.and(touch).select(dm.copysign(dm.splat(-1.0)), dm);
+                let (dm, xs) = (signed.raw(), xs.raw());
+                // SAFETY: as for the loads.
+                unsafe {
+                    _mm512_storeu_pd(hp, _mm512_permutex2var_pd(dm, low, xs));
+                    _mm512_storeu_pd(hp.add(8), _mm512_permutex2var_pd(dm, high, xs));
+                }
+            }
             let (fx, fy, ti, tj) = (fx.to_array(), fy.to_array(), ti.to_array(), tj.to_array());
-            let (dm, xs) = (delta_max.to_array(), xi_t.to_array());
             let (i, j) = (iv_array(iv), iv_array(jv));
             for k in 0..8 {
                 if !touch.get(k) {
-                    // Not touching (or NaN): the contact and its history end here.
-                    if N::HISTORY || T::ACTIVE {
-                        h[k] = ContactHistory::default();
-                    }
                     if KEEP {
                         pf[k] = DVec2::ZERO;
                     }
                     continue;
-                }
-                if N::HISTORY {
-                    h[k].delta_max = dm[k];
-                }
-                if T::ACTIVE {
-                    h[k].tangential.xi = xs[k];
-                    h[k].tangential.sliding = sliding.get(k);
                 }
                 let f = DVec2::new(fx[k], fy[k]);
                 if KEEP {
@@ -496,7 +517,7 @@ impl Block<'_> {
                 // Not touching (or NaN): the contact and its history end here.
                 flagged |= dist2.is_nan();
                 if N::HISTORY || T::ACTIVE {
-                    *h = ContactHistory::default();
+                    *h = PackedHistory::default();
                 }
                 if KEEP {
                     *pf = DVec2::ZERO;
@@ -519,6 +540,7 @@ impl Block<'_> {
             };
             // Lever arms to the middle of the overlap: one contact point for both bodies.
             let (li, lj) = (ai - 0.5 * delta, aj - 0.5 * delta);
+            let mut history = h.unpack();
             let c = contact::resolve(
                 normal,
                 tangential,
@@ -531,8 +553,11 @@ impl Block<'_> {
                 lj,
                 a12,
                 dt,
-                h,
+                &mut history,
             );
+            if N::HISTORY || T::ACTIVE {
+                *h = PackedHistory::pack(history);
+            }
             if KEEP {
                 *pf = c.force;
             }

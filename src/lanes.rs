@@ -45,6 +45,21 @@ impl V8 {
         unsafe { V8(_mm512_i64gather_pd::<8>(index, base as _)) }
     }
 
+    /// The register itself.
+    #[inline(always)]
+    pub fn raw(self) -> __m512d {
+        self.0
+    }
+
+    /// A register's lanes.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F and DQ.
+    #[inline(always)]
+    pub unsafe fn from_raw(v: __m512d) -> V8 {
+        V8(v)
+    }
+
     /// The lanes as an array.
     #[inline(always)]
     pub fn to_array(self) -> [f64; 8] {

@@ -9,7 +9,7 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::contact::ContactHistory;
+use crate::contact::PackedHistory;
 
 /// Candidate pairs `(i, j)` with `i < j`, sorted, and the per-pair state kept between steps.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -17,7 +17,7 @@ pub struct PairList {
     /// Pair index → (i, j), i < j, sorted lexicographically.
     pub pairs: Vec<[u32; 2]>,
     /// Pair index → contact history (all zero while the pair does not touch).
-    pub history: Vec<ContactHistory>,
+    pub history: Vec<PackedHistory>,
     /// Pair index → force on i of the last force evaluation, N (on j it is the negative; zero
     /// while the pair does not touch). The only per-pair result the step stores: overlaps,
     /// normal and tangential forces and torques follow from it and the positions
@@ -55,7 +55,7 @@ impl PairList {
     pub fn repair(&mut self, n: usize) {
         self.force.resize(self.pairs.len(), DVec2::ZERO);
         self.history
-            .resize(self.pairs.len(), ContactHistory::default());
+            .resize(self.pairs.len(), PackedHistory::default());
         self.index_blocks(n);
     }
 
@@ -108,11 +108,7 @@ pub fn take<V: Copy + Default>(from: &[u32], values: &[V]) -> Vec<V> {
 
 /// The history of each key of `new` (sorted) taken from `old` (sorted, with `old_history`)
 /// where the key was already there, zero where it is new.
-pub fn carry_history<K: Ord>(
-    old: &[K],
-    old_history: &[ContactHistory],
-    new: &[K],
-) -> Vec<ContactHistory> {
+pub fn carry_history<K: Ord, V: Copy + Default>(old: &[K], old_history: &[V], new: &[K]) -> Vec<V> {
     take(&carried(old, new), old_history)
 }
 

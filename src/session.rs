@@ -13,7 +13,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::biaxial::{self, Loading};
-use crate::contact::{CoulombFriction, FrictionLoad, LudingNormal, NormalModel};
+use crate::contact::{CoulombFriction, FrictionLoad, LudingNormal, NormalModel, PackedHistory};
 use crate::diagnostics::Diagnosis;
 use crate::monitor::{self, Cadence, Context, Display, Level, Monitor, Phase, Reference};
 use crate::scenario::Scenario;
@@ -210,7 +210,9 @@ impl Session {
                     // A frictionless scene does no tangential work: the springs are dropped.
                     w.law.friction = None;
                     for h in &mut w.pairs.history {
-                        h.tangential = Default::default();
+                        let mut plain = h.unpack();
+                        plain.tangential = Default::default();
+                        *h = PackedHistory::pack(plain);
                     }
                     for wall in &mut w.walls {
                         for h in &mut wall.history {

@@ -420,7 +420,7 @@ impl World {
         }
         self.particles.permute(order);
         let pl = &mut self.pairs;
-        let mut moved: Vec<([u32; 2], contact::ContactHistory, DVec2)> = pl
+        let mut moved: Vec<([u32; 2], contact::PackedHistory, DVec2)> = pl
             .pairs
             .iter()
             .zip(&pl.history)
@@ -565,7 +565,7 @@ impl World {
                     torque_j: -(p.radius[j] - 0.5 * delta) * ft,
                     overlap: delta,
                     normal: force.dot(n),
-                    sliding: frictional && h.tangential.sliding,
+                    sliding: frictional && h.unpack().tangential.sliding,
                 }
             })
             .collect()
@@ -689,7 +689,7 @@ impl World {
             if o.overlap > 0.0 {
                 let [i, j] = self.pairs.pairs[k];
                 let a12 = contact::reduced_radius(p.radius[i as usize], p.radius[j as usize]);
-                let h = &self.pairs.history[k];
+                let h = self.pairs.history[k].unpack();
                 elastic += self.law.normal.elastic_energy(o.overlap, h.delta_max, a12)
                     + 0.5 * kt * h.tangential.xi * h.tangential.xi;
             }

@@ -1,6 +1,7 @@
 //! The vector lanes of the AVX-512 pair loop give, lane by lane, the scalar operations' results
 //! bit for bit — including NaN, ±0 and infinities — and the laws' eight-lane forms equal their
-//! scalar forms on random contacts (so the vector loop is the scalar loop, eight at a time).
+//! scalar forms on random contacts (so the vector loop is the scalar loop, eight at a time); and
+//! the 16-byte contact history both loops store keeps every bit of the plain one.
 #![cfg(target_arch = "x86_64")]
 
 use dem::contact::{
@@ -146,5 +147,24 @@ proptest! {
                 }
             }
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn the_packed_contact_history_keeps_every_bit(
+        delta_max in prop_oneof![0.0..1e-3f64, Just(0.0), Just(f64::MIN_POSITIVE)],
+        xi in prop_oneof![-1e-4..1e-4f64, Just(0.0), Just(-0.0)],
+        sliding in any::<bool>(),
+    ) {
+        use dem::contact::{ContactHistory, PackedHistory};
+        let h = ContactHistory { delta_max, tangential: TangentialHistory { xi, sliding } };
+        let back = PackedHistory::pack(h).unpack();
+        prop_assert_eq!(back.delta_max.to_bits(), delta_max.to_bits());
+        prop_assert_eq!(back.tangential.xi.to_bits(), xi.to_bits());
+        prop_assert_eq!(back.tangential.sliding, sliding);
+        prop_assert_eq!(std::mem::size_of::<PackedHistory>(), 16);
     }
 }

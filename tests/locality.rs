@@ -37,8 +37,8 @@ fn contacts_by_id(w: &World) -> HashMap<(u32, u32), [f64; 5]> {
                 (a.min(b), a.max(b)),
                 [
                     o.overlap,
-                    h.delta_max,
-                    h.tangential.xi,
+                    h.unpack().delta_max,
+                    h.unpack().tangential.xi,
                     s * o.force.x,
                     s * o.force.y,
                 ],

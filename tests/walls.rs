@@ -149,7 +149,7 @@ fn contact_history_is_created_at_first_touch_and_deleted_when_the_overlap_return
         w.step().unwrap();
         let touching = w.outcomes()[0].overlap > 0.0;
         if touching {
-            assert!(w.pairs.history[0].delta_max > 0.0);
+            assert!(w.pairs.history[0].unpack().delta_max > 0.0);
             was_touching = true;
         } else if was_touching {
             assert_eq!(

@@ -106,6 +106,69 @@ pub struct ContactHistory {
     pub tangential: TangentialHistory,
 }
 
+/// [`ContactHistory`] in 16 bytes, as the pair list stores it (a third less memory traffic per
+/// pair than the 24 bytes of the plain form, which pads its flag to 8): δmax with the sliding
+/// flag in its sign bit (δmax ≥ 0, so the sign is free; `-0.0` is δmax = 0 and sliding), then
+/// ξ. `pack`/`unpack` are exact; files and comparisons see the plain form.
+#[derive(Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
+#[serde(from = "ContactHistory", into = "ContactHistory")]
+#[repr(C)]
+pub struct PackedHistory {
+    /// δmax, m, negated (sign bit set) when the contact slid on the last step.
+    delta_max_sliding: f64,
+    /// Tangential spring ξ, m.
+    xi: f64,
+}
+
+impl PackedHistory {
+    /// The packed form of `h` (δmax ≥ 0).
+    #[inline(always)]
+    pub fn pack(h: ContactHistory) -> Self {
+        let sign = (h.tangential.sliding as u64) << 63;
+        PackedHistory {
+            delta_max_sliding: f64::from_bits(h.delta_max.to_bits() | sign),
+            xi: h.tangential.xi,
+        }
+    }
+
+    /// The plain form.
+    #[inline(always)]
+    pub fn unpack(self) -> ContactHistory {
+        let bits = self.delta_max_sliding.to_bits();
+        ContactHistory {
+            delta_max: f64::from_bits(bits & !(1 << 63)),
+            tangential: TangentialHistory {
+                xi: self.xi,
+                sliding: bits >> 63 == 1,
+            },
+        }
+    }
+}
+
+impl From<ContactHistory> for PackedHistory {
+    fn from(h: ContactHistory) -> Self {
+        PackedHistory::pack(h)
+    }
+}
+
+impl From<PackedHistory> for ContactHistory {
+    fn from(h: PackedHistory) -> Self {
+        h.unpack()
+    }
+}
+
+impl PartialEq for PackedHistory {
+    fn eq(&self, o: &Self) -> bool {
+        self.unpack() == o.unpack()
+    }
+}
+
+impl std::fmt::Debug for PackedHistory {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.unpack().fmt(f)
+    }
+}
+
 /// What one contact computes in one step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactOutcome {
