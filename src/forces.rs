@@ -73,6 +73,23 @@ pub struct PairState<'a> {
     pub radius: &'a [f64],
 }
 
+impl<'a> PairState<'a> {
+    /// The particle count and the four arrays cut to it: slices of one length, so one bounds
+    /// check per index serves all four.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn slices(&self) -> (usize, &'a [DVec2], &'a [DVec2], &'a [f64], &'a [f64]) {
+        let n = self.pos.len();
+        (
+            n,
+            &self.pos[..n],
+            &self.vel[..n],
+            &self.omega[..n],
+            &self.radius[..n],
+        )
+    }
+}
+
 /// The per-pair arrays of the pair list, with the block partition.
 pub struct PairArrays<'a> {
     /// (i, j), sorted.
@@ -277,13 +294,7 @@ impl Block<'_> {
     ) -> bool {
         use std::arch::x86_64::*;
         let (normal, tangential, state, dt, overlap_limit, flag_overlap) = args;
-        let n = state.pos.len();
-        let (pos, vel, omega, radius) = (
-            &state.pos[..n],
-            &state.vel[..n],
-            &state.omega[..n],
-            &state.radius[..n],
-        );
+        let (n, pos, vel, omega, radius) = state.slices();
         let (first, end) = (self.first, self.first + self.force.len());
         let split = self.pairs.len() / 8 * 8;
         let (pairs, pairs_rest) = self.pairs.split_at(split);
@@ -485,14 +496,7 @@ impl Block<'_> {
         self,
         (normal, tangential, state, dt, overlap_limit, flag_overlap): RunArgs<'_, N, T>,
     ) -> bool {
-        let n = state.pos.len();
-        // Slices of one length: one bounds check per index serves all four arrays.
-        let (pos, vel, omega, radius) = (
-            &state.pos[..n],
-            &state.vel[..n],
-            &state.omega[..n],
-            &state.radius[..n],
-        );
+        let (_, pos, vel, omega, radius) = state.slices();
         let (first, end) = (self.first, self.first + self.force.len());
         let force = self.force;
         // With friction the torques have the forces' length (one bounds check for both).
