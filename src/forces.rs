@@ -429,7 +429,8 @@ impl Block<'_> {
                     -lj * ft,
                 )
             } else {
-                (total * nx, total * ny, delta, delta)
+                let zero = delta.splat(0.0);
+                (total * nx, total * ny, zero, zero)
             };
             if history_kept {
                 // The new histories; a pair that does not touch ends its contact (zero, not
@@ -448,7 +449,9 @@ impl Block<'_> {
                 }
             }
             let (fx, fy, ti, tj) = (fx.to_array(), fy.to_array(), ti.to_array(), tj.to_array());
-            let (i, j) = (iv_array(iv), iv_array(jv));
+            // SAFETY: a 512-bit vector is 64 bytes, eight u64 — any bits are valid.
+            let lanes = |v| unsafe { std::mem::transmute::<__m512i, [u64; 8]>(v) };
+            let (i, j) = (lanes(iv), lanes(jv));
             for k in 0..8 {
                 if !touch.get(k) {
                     if KEEP {
@@ -460,23 +463,16 @@ impl Block<'_> {
                 if KEEP {
                     pf[k] = f;
                 }
-                let (i, j) = (i[k] as usize, j[k] as usize);
-                force[i - first] += f;
-                if T::ACTIVE {
-                    torque[i - first] += ti[k];
-                }
-                if j < end {
-                    force[j - first] -= f;
-                    if T::ACTIVE {
-                        torque[j - first] += tj[k];
-                    }
-                } else {
-                    deferred.push(Deferred {
-                        j: j as u32,
-                        force: -f,
-                        torque: tj[k],
-                    });
-                }
+                let pair = (i[k] as usize, j[k] as usize);
+                add_pair::<T>(
+                    force,
+                    torque,
+                    deferred,
+                    (first, end),
+                    pair,
+                    f,
+                    (ti[k], tj[k]),
+                );
             }
         }
         let rest = Block {
@@ -565,24 +561,49 @@ impl Block<'_> {
             if KEEP {
                 *pf = c.force;
             }
-            force[i - first] += c.force;
-            if T::ACTIVE {
-                torque[i - first] += c.torque_i;
-            }
-            if j < end {
-                force[j - first] -= c.force;
-                if T::ACTIVE {
-                    torque[j - first] += c.torque_j;
-                }
-            } else {
-                self.deferred.push(Deferred {
-                    j: j as u32,
-                    force: -c.force,
-                    torque: c.torque_j,
-                });
-            }
+            let torques = (c.torque_i, c.torque_j);
+            add_pair::<T>(
+                force,
+                torque,
+                self.deferred,
+                (first, end),
+                (i, j),
+                c.force,
+                torques,
+            );
         }
         flagged
+    }
+}
+
+/// Adds a touching pair's force and torques (block `first..end`): to i at once, to j at once
+/// when j is in the block, else to j's deferred share — the fixed order of the module doc, the
+/// same for the scalar and the vector loop.
+#[inline(always)]
+fn add_pair<T: TangentialLaw>(
+    force: &mut [DVec2],
+    torque: &mut [f64],
+    deferred: &mut Vec<Deferred>,
+    (first, end): (usize, usize),
+    (i, j): (usize, usize),
+    f: DVec2,
+    (torque_i, torque_j): (f64, f64),
+) {
+    force[i - first] += f;
+    if T::ACTIVE {
+        torque[i - first] += torque_i;
+    }
+    if j < end {
+        force[j - first] -= f;
+        if T::ACTIVE {
+            torque[j - first] += torque_j;
+        }
+    } else {
+        deferred.push(Deferred {
+            j: j as u32,
+            force: -f,
+            torque: torque_j,
+        });
     }
 }
 
@@ -686,14 +707,4 @@ pub fn wall_forces<N: NormalLaw, T: TangentialLaw>(
     w.force = total;
     w.virial = virial;
     w.worst_overlap = worst;
-}
-
-/// The eight 64-bit lanes of an index vector.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn iv_array(v: std::arch::x86_64::__m512i) -> [u64; 8] {
-    let mut a = [0u64; 8];
-    // SAFETY: only called where AVX-512 is (inside `run_avx512`); `a` holds 64 bytes.
-    unsafe { std::arch::x86_64::_mm512_storeu_si512(a.as_mut_ptr() as *mut _, v) };
-    a
 }

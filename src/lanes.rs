@@ -4,11 +4,12 @@
 //! operation is the IEEE operation of the scalar code on each lane — no fused multiply-add, no
 //! reassociation, max/min with the x86 semantics the scalar code compiles to — so a computation
 //! on lanes gives, lane by lane, the scalar computation's result bit for bit (tested:
-//! `determinism::the_vector_and_scalar_pair_loops_give_bit_identical_results`).
+//! `lanes::lane_arithmetic_equals_scalar_arithmetic_bit_for_bit`,
+//! `determinism::every_encoding_of_the_pair_loop_gives_bit_identical_results`).
 //!
 //! # Safety
 //! A `V8` exists only where the CPU has AVX-512 (F, DQ): the ways to make one from nothing
-//! ([`V8::from_array`], [`V8::gather`]) are `unsafe`, and everything else needs a `V8` already
+//! ([`V8::from_array`], [`V8::from_raw`], [`V8::gather`]) are `unsafe`, and everything else needs a `V8` already
 //! (`x.splat(c)`, operations with an f64 operand), so holding one proves the instructions exist.
 
 #![cfg(target_arch = "x86_64")]

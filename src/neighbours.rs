@@ -9,7 +9,7 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::contact::PackedHistory;
+use crate::contact::{ContactHistory, PackedHistory};
 
 /// Candidate pairs `(i, j)` with `i < j`, sorted, and the per-pair state kept between steps.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -108,7 +108,11 @@ pub fn take<V: Copy + Default>(from: &[u32], values: &[V]) -> Vec<V> {
 
 /// The history of each key of `new` (sorted) taken from `old` (sorted, with `old_history`)
 /// where the key was already there, zero where it is new.
-pub fn carry_history<K: Ord, V: Copy + Default>(old: &[K], old_history: &[V], new: &[K]) -> Vec<V> {
+pub fn carry_history<K: Ord>(
+    old: &[K],
+    old_history: &[ContactHistory],
+    new: &[K],
+) -> Vec<ContactHistory> {
     take(&carried(old, new), old_history)
 }
 

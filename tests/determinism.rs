@@ -12,13 +12,7 @@ use dem::DVec2;
 fn scene() -> World {
     scene_with(ContactLaw {
         normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 2e4, 0.1, Some(0.05))),
-        friction: Some(CoulombFriction {
-            kt: 2e4,
-            gamma_t: 0.01,
-            mu_s: 0.5,
-            mu_d: 0.4,
-            load: FrictionLoad::NetPlusAdhesion,
-        }),
+        friction: Some(crate::support::coulomb(2e4, 0.5, 0.4)),
     })
 }
 
@@ -108,13 +102,7 @@ fn every_encoding_of_the_pair_loop_gives_bit_identical_results() {
     // path through the vector loop (branch-free forms, or lane by lane for φf and kt = 0).
     use dem::contact::LinearNormal;
     use dem::forces::Encoding;
-    let friction = CoulombFriction {
-        kt: 2e4,
-        gamma_t: 0.01,
-        mu_s: 0.5,
-        mu_d: 0.4,
-        load: FrictionLoad::NetPlusAdhesion,
-    };
+    let friction = crate::support::coulomb(2e4, 0.5, 0.4);
     let luding = LudingNormal::new(5e4, 1e5, 2e4, 0.1, None);
     let laws = [
         ("Luding, φf, cohesion, friction", scene().law),

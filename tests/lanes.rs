@@ -106,13 +106,7 @@ proptest! {
             LudingNormal::new(5e4, 1e5, 0.0, 0.1, None),
             LudingNormal::new(5e4, 1e5, 2e4, 0.1, Some(0.05)),
         ];
-        let friction = CoulombFriction {
-            kt: 2e4,
-            gamma_t: 0.01,
-            mu_s: 0.5,
-            mu_d: 0.4,
-            load: FrictionLoad::NetPlusAdhesion,
-        };
+        let friction = crate::support::coulomb(2e4, 0.5, 0.4);
         let frictions = [
             friction,
             CoulombFriction { load: FrictionLoad::AbsoluteNet, ..friction },

@@ -23,13 +23,21 @@ pub fn luding(k1: f64, k2: f64, kc: f64, gamma: f64, phi_f: Option<f64>) -> Cont
 
 pub fn with_friction(mut law: ContactLaw, kt: f64, mu_s: f64, mu_d: f64) -> ContactLaw {
     law.friction = Some(CoulombFriction {
-        kt,
         gamma_t: 0.0,
+        ..coulomb(kt, mu_s, mu_d)
+    });
+    law
+}
+
+/// Coulomb friction bounded by f^n + kc·δ with a small tangential dashpot (γt = 0.01 kg/s).
+pub fn coulomb(kt: f64, mu_s: f64, mu_d: f64) -> CoulombFriction {
+    CoulombFriction {
+        kt,
+        gamma_t: 0.01,
         mu_s,
         mu_d,
         load: FrictionLoad::NetPlusAdhesion,
-    });
-    law
+    }
 }
 
 pub fn settings(dt: f64) -> Settings {

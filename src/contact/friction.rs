@@ -62,7 +62,6 @@ pub enum FrictionLoad {
 
 /// Per-contact tangential history.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-#[repr(C)]
 pub struct TangentialHistory {
     /// Spring length ξ along t, m.
     pub xi: f64,

@@ -96,9 +96,7 @@ macro_rules! dispatch_law {
 
 /// History of one contact: created (zeroed) at first touch, deleted when the overlap returns to
 /// zero (§2.5).
-/// `repr(C)`: δmax at byte 0 and ξ at byte 8 of 24, for the vector pair loop's gathers.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-#[repr(C)]
 pub struct ContactHistory {
     /// Largest overlap of this contact δmax (as rewritten by the adhesive branch), m.
     pub delta_max: f64,
