@@ -58,11 +58,27 @@ pub struct Deferred {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch {
     deferred: Vec<Vec<Deferred>>,
+    progress: crate::block_pass::Progress,
 }
 
-/// Particle state read by the pair loop.
+impl Scratch {
+    /// The deferred lists (one per block) and the sweep's progress record.
+    pub(crate) fn parts(
+        &mut self,
+        blocks: usize,
+    ) -> (&mut Vec<Vec<Deferred>>, &mut crate::block_pass::Progress) {
+        self.deferred.resize_with(blocks, Vec::new);
+        self.progress.resize(blocks);
+        (&mut self.deferred, &mut self.progress)
+    }
+}
+
+/// Particle state read by the pair loop: the arrays from particle `base` on (0 for the whole
+/// world; [`crate::block_pass`] gives each block only the particles its pairs reach).
 #[derive(Clone, Copy)]
 pub struct PairState<'a> {
+    /// The particle index of the arrays' first element.
+    pub base: usize,
     /// Positions, m.
     pub pos: &'a [DVec2],
     /// Velocities (half-step), m/s.
@@ -74,14 +90,15 @@ pub struct PairState<'a> {
 }
 
 impl<'a> PairState<'a> {
-    /// The particle count and the four arrays cut to it: slices of one length, so one bounds
-    /// check per index serves all four.
+    /// The arrays' length, their base and the four arrays cut to that length: slices of one
+    /// length, so one bounds check per index serves all four.
     #[inline(always)]
     #[allow(clippy::type_complexity)]
-    fn slices(&self) -> (usize, &'a [DVec2], &'a [DVec2], &'a [f64], &'a [f64]) {
+    fn slices(&self) -> (usize, usize, &'a [DVec2], &'a [DVec2], &'a [f64], &'a [f64]) {
         let n = self.pos.len();
         (
             n,
+            self.base,
             &self.pos[..n],
             &self.vel[..n],
             &self.omega[..n],
@@ -157,22 +174,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     let encoding = Encoding::current();
     let run = |b: Block<'_>| {
         let args = (normal, tangential, state, dt, overlap_limit, flag_overlap);
-        match (encoding, keep_pair_forces) {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `Encoding::current` returns Avx512 only when the CPU has AVX-512 F and DQ.
-            (Encoding::Avx512, true) => unsafe { b.run_avx512::<N, T, true>(args) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above.
-            (Encoding::Avx512, false) => unsafe { b.run_avx512::<N, T, false>(args) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `Encoding::current` returns Avx2 only when the CPU has AVX2.
-            (Encoding::Avx2, true) => unsafe { b.run_avx2::<N, T, true>(args) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above.
-            (Encoding::Avx2, false) => unsafe { b.run_avx2::<N, T, false>(args) },
-            (_, true) => b.run::<N, T, true>(args),
-            (_, false) => b.run::<N, T, false>(args),
-        }
+        b.run_encoded(args, encoding, keep_pair_forces)
     };
     let flagged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
         tasks.into_iter().map(run).fold(false, |a, b| a | b)
@@ -188,32 +190,43 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
 }
 
 /// Adds the deferred shares of the last pair loop to `force`/`torque`, block by block in pair
-/// order (the fixed order of the module doc).
-fn add_deferred(scratch: &Scratch, force: &mut [DVec2], torque: &mut [f64], frictional: bool) {
+/// order (the fixed order of the module doc). Returns the largest |F|² a share left, N² (NaN
+/// ignored): each target's final force is among them.
+pub(crate) fn add_deferred(
+    scratch: &Scratch,
+    force: &mut [DVec2],
+    torque: &mut [f64],
+    frictional: bool,
+) -> f64 {
+    let mut max = 0.0f64;
     for list in &scratch.deferred {
         for d in list {
-            force[d.j as usize] += d.force;
+            let f = &mut force[d.j as usize];
+            *f += d.force;
+            max = max.max(f.length_squared());
             if frictional {
                 torque[d.j as usize] += d.torque;
             }
         }
     }
+    max
 }
 
-/// One block's share of the pair loop.
-struct Block<'a> {
-    first: usize,
-    pairs: &'a [[u32; 2]],
-    history: &'a mut [PackedHistory],
-    pair_force: &'a mut [DVec2],
-    force: &'a mut [DVec2],
-    torque: &'a mut [f64],
-    deferred: &'a mut Vec<Deferred>,
+/// One block's share of the pair loop: its pairs with their histories and stored forces, the
+/// forces and torques of its particles (from `first` on), and its deferred list.
+pub(crate) struct Block<'a> {
+    pub first: usize,
+    pub pairs: &'a [[u32; 2]],
+    pub history: &'a mut [PackedHistory],
+    pub pair_force: &'a mut [DVec2],
+    pub force: &'a mut [DVec2],
+    pub torque: &'a mut [f64],
+    pub deferred: &'a mut Vec<Deferred>,
 }
 
 /// The arguments of [`Block::run`] besides the block: the laws, the particle state, Δt and the
 /// overlap limits.
-type RunArgs<'a, N, T> = (&'a N, &'a T, PairState<'a>, f64, f64, f64);
+pub(crate) type RunArgs<'a, N, T> = (&'a N, &'a T, PairState<'a>, f64, f64, f64);
 
 /// Which machine code runs the pair loop. The same operations in the same order whichever
 /// runs — no fused multiply-adds, which would round differently — so results are bit-identical
@@ -264,6 +277,32 @@ impl Encoding {
 }
 
 impl Block<'_> {
+    /// The block's pair loop in the machine code `encoding` (from [`Encoding::current`]);
+    /// `keep_pair_forces` stores each pair's force. Returns true when a pair was flagged.
+    pub(crate) fn run_encoded<N: NormalLaw, T: TangentialLaw>(
+        self,
+        args: RunArgs<'_, N, T>,
+        encoding: Encoding,
+        keep_pair_forces: bool,
+    ) -> bool {
+        match (encoding, keep_pair_forces) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Encoding::current` returns Avx512 only when the CPU has AVX-512 F and DQ.
+            (Encoding::Avx512, true) => unsafe { self.run_avx512::<N, T, true>(args) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Encoding::Avx512, false) => unsafe { self.run_avx512::<N, T, false>(args) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Encoding::current` returns Avx2 only when the CPU has AVX2.
+            (Encoding::Avx2, true) => unsafe { self.run_avx2::<N, T, true>(args) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Encoding::Avx2, false) => unsafe { self.run_avx2::<N, T, false>(args) },
+            (_, true) => self.run::<N, T, true>(args),
+            (_, false) => self.run::<N, T, false>(args),
+        }
+    }
+
     /// [`Block::run`] compiled with AVX2 enabled (the same code, VEX-encoded).
     ///
     /// # Safety
@@ -294,7 +333,7 @@ impl Block<'_> {
     ) -> bool {
         use std::arch::x86_64::*;
         let (normal, tangential, state, dt, overlap_limit, flag_overlap) = args;
-        let (n, pos, vel, omega, radius) = state.slices();
+        let (n, base, pos, vel, omega, radius) = state.slices();
         let (first, end) = (self.first, self.first + self.force.len());
         let split = self.pairs.len() / 8 * 8;
         let (pairs, pairs_rest) = self.pairs.split_at(split);
@@ -313,7 +352,7 @@ impl Block<'_> {
         let (px, vx) = (pos.as_ptr() as *const f64, vel.as_ptr() as *const f64);
         let (ap, wp) = (radius.as_ptr(), omega.as_ptr());
         let low32 = _mm512_set1_epi64(0xffff_ffff);
-        let bound = _mm512_set1_epi64(n as i64);
+        let (bound, base_v) = (_mm512_set1_epi64(n as i64), _mm512_set1_epi64(base as i64));
         // Eight histories are 16 f64 (`PackedHistory` is repr(C): signed δmax, ξ): two loads,
         // then the even and the odd f64 apart; the same permutations put them back.
         const _: () = assert!(std::mem::size_of::<PackedHistory>() == 16);
@@ -340,8 +379,8 @@ impl Block<'_> {
             if prefetch {
                 if let Some(next) = all_pairs.get(8 * c + AHEAD..8 * c + AHEAD + 8) {
                     for &[_, j] in next {
-                        let j = (j as usize).min(n - 1);
-                        let f = fp.wrapping_add(2 * j.wrapping_sub(first));
+                        let f = fp.wrapping_add(2 * (j as usize).wrapping_sub(first));
+                        let j = (j as usize).wrapping_sub(base).min(n - 1);
                         // SAFETY: j < n; a prefetch reads nothing and cannot fault.
                         unsafe {
                             _mm_prefetch::<_MM_HINT_T0>(px.add(2 * j) as *const i8);
@@ -354,10 +393,12 @@ impl Block<'_> {
             // SAFETY: the chunk holds eight [u32; 2], 64 bytes.
             let ij = unsafe { _mm512_loadu_si512(pairs.as_ptr() as *const _) };
             let (iv, jv) = (_mm512_and_si512(ij, low32), _mm512_srli_epi64::<32>(ij));
-            // One bounds check for all the gathers of the chunk.
-            let beyond = _mm512_cmpge_epu64_mask(iv, bound) | _mm512_cmpge_epu64_mask(jv, bound);
+            // The indices into the state arrays (from `base`), with one bounds check for all
+            // the gathers of the chunk (an index below `base` wraps to a large one).
+            let (ir, jr) = (_mm512_sub_epi64(iv, base_v), _mm512_sub_epi64(jv, base_v));
+            let beyond = _mm512_cmpge_epu64_mask(ir, bound) | _mm512_cmpge_epu64_mask(jr, bound);
             assert!(beyond == 0, "pair index beyond the particles");
-            let (i2, j2) = (_mm512_slli_epi64::<1>(iv), _mm512_slli_epi64::<1>(jv));
+            let (i2, j2) = (_mm512_slli_epi64::<1>(ir), _mm512_slli_epi64::<1>(jr));
             // SAFETY: every index is below n, the length of all four arrays; DVec2 is two f64.
             let (xi, yi, xj, yj, ai, aj) = unsafe {
                 (
@@ -365,8 +406,8 @@ impl Block<'_> {
                     V8::gather(i2, px.add(1)),
                     V8::gather(j2, px),
                     V8::gather(j2, px.add(1)),
-                    V8::gather(iv, ap),
-                    V8::gather(jv, ap),
+                    V8::gather(ir, ap),
+                    V8::gather(jr, ap),
                 )
             };
             let (dx, dy) = (xi - xj, yi - yj);
@@ -419,7 +460,7 @@ impl Block<'_> {
             let (fx, fy, ti, tj) = if T::ACTIVE {
                 let (tx, ty) = (-ny, nx);
                 // SAFETY: as above.
-                let (wi, wj) = unsafe { (V8::gather(iv, wp), V8::gather(jv, wp)) };
+                let (wi, wj) = unsafe { (V8::gather(ir, wp), V8::gather(jr, wp)) };
                 let vt = (vrx * tx + vry * ty) - (li * wi + lj * wj);
                 let ft = tangential.force_v8((total, adhesion), vt, dt, &mut xi_t, &mut sliding);
                 (
@@ -492,7 +533,7 @@ impl Block<'_> {
         self,
         (normal, tangential, state, dt, overlap_limit, flag_overlap): RunArgs<'_, N, T>,
     ) -> bool {
-        let (_, pos, vel, omega, radius) = state.slices();
+        let (_, base, pos, vel, omega, radius) = state.slices();
         let (first, end) = (self.first, self.first + self.force.len());
         let force = self.force;
         // With friction the torques have the forces' length (one bounds check for both).
@@ -509,8 +550,10 @@ impl Block<'_> {
             .zip(self.pair_force.iter_mut())
         {
             let (i, j) = (i as usize, j as usize);
-            let d = pos[i] - pos[j];
-            let (ai, aj) = (radius[i], radius[j]);
+            // Indices into the state arrays (a pair below `base` wraps and fails the check).
+            let (si, sj) = (i.wrapping_sub(base), j.wrapping_sub(base));
+            let d = pos[si] - pos[sj];
+            let (ai, aj) = (radius[si], radius[sj]);
             let reach = ai + aj;
             let dist2 = d.length_squared();
             if !(dist2 < reach * reach) {
@@ -546,9 +589,9 @@ impl Block<'_> {
                 tangential,
                 delta,
                 normal_dir,
-                vel[i] - vel[j],
-                omega[i],
-                omega[j],
+                vel[si] - vel[sj],
+                omega[si],
+                omega[sj],
                 li,
                 lj,
                 a12,
@@ -649,14 +692,16 @@ pub fn worst_pair_overlap(pos: &[DVec2], radius: &[f64], pairs: &[[u32; 2]]) -> 
 }
 
 /// The contacts of wall `w` with the particles: forces into `p.force`/`p.torque`, the wall's
-/// force, virial and deepest overlap into `w`.
+/// force, virial and deepest overlap into `w`. Returns the largest |F|² of a particle it
+/// touched after its force was added, N² (NaN ignored).
 pub fn wall_forces<N: NormalLaw, T: TangentialLaw>(
     normal: &N,
     tangential: &T,
     p: &mut Particles,
     w: &mut Wall,
     dt: f64,
-) {
+) -> f64 {
+    let mut max_force2 = 0.0f64;
     let n = w.normal;
     let v_wall = w.velocity * n;
     let plane = w.origin.dot(n) + w.offset;
@@ -695,6 +740,7 @@ pub fn wall_forces<N: NormalLaw, T: TangentialLaw>(
             h,
         );
         p.force[c] += out.force;
+        max_force2 = max_force2.max(p.force[c].length_squared());
         if T::ACTIVE {
             p.torque[c] += out.torque_i;
         }
@@ -707,4 +753,5 @@ pub fn wall_forces<N: NormalLaw, T: TangentialLaw>(
     w.force = total;
     w.virial = virial;
     w.worst_overlap = worst;
+    max_force2
 }

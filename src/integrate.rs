@@ -72,15 +72,7 @@ pub fn kick_drift(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64
         (x, v, f, im, w, a, t, ii) = (x1, v1, f1, im1, w1, a1, t1, ii1);
     }
     let encoding = crate::forces::Encoding::current();
-    let run = |args: KickArgs<'_>| {
-        #[cfg(target_arch = "x86_64")]
-        if encoding == crate::forces::Encoding::Avx512 {
-            // SAFETY: `Encoding::current` returns Avx512 only when the CPU has AVX-512.
-            return unsafe { kick_drift_avx512(args) };
-        }
-        let _ = encoding;
-        kick_drift_chunk(args)
-    };
+    let run = |args: KickArgs<'_>| args.run(encoding);
     if rayon::current_num_threads() == 1 || chunks.len() == 1 {
         chunks.into_iter().map(run).fold(0.0, f64::max)
     } else {
@@ -88,19 +80,33 @@ pub fn kick_drift(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64
     }
 }
 
-/// One chunk of [`kick_drift`]: x, v, F as flat (x, y) arrays, 1/m, ω, θ, and τ with 1/I when
-/// the particles rotate (empty when not).
-struct KickArgs<'a> {
-    x: &'a mut [f64],
-    v: &'a mut [f64],
-    f: &'a mut [f64],
-    im: &'a [f64],
-    w: &'a mut [f64],
-    a: &'a mut [f64],
-    t: &'a mut [f64],
-    ii: &'a [f64],
-    dt: f64,
-    kicks: u32,
+/// One chunk of [`kick_drift`] (or one block of [`crate::block_pass`]): x, v, F as flat (x, y)
+/// arrays, 1/m, ω, θ, and τ with 1/I when the particles rotate (empty when not).
+pub(crate) struct KickArgs<'a> {
+    pub x: &'a mut [f64],
+    pub v: &'a mut [f64],
+    pub f: &'a mut [f64],
+    pub im: &'a [f64],
+    pub w: &'a mut [f64],
+    pub a: &'a mut [f64],
+    pub t: &'a mut [f64],
+    pub ii: &'a [f64],
+    pub dt: f64,
+    pub kicks: u32,
+}
+
+impl KickArgs<'_> {
+    /// Kicks (`kicks` half kicks), drifts and clears the forces of the chunk, compiled for
+    /// AVX-512 when `encoding` says the CPU has it; returns the largest |v|².
+    pub(crate) fn run(self, encoding: crate::forces::Encoding) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if encoding == crate::forces::Encoding::Avx512 {
+            // SAFETY: `Encoding::current` returns Avx512 only when the CPU has AVX-512.
+            return unsafe { kick_drift_avx512(self) };
+        }
+        let _ = encoding;
+        kick_drift_chunk(self)
+    }
 }
 
 /// [`kick_drift_chunk`] compiled for AVX-512.
@@ -169,7 +175,7 @@ fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
 }
 
 /// A slice of DVec2 as its 2n f64 (x0, y0, x1, y1, …).
-fn flat(v: &mut [DVec2]) -> &mut [f64] {
+pub(crate) fn flat(v: &mut [DVec2]) -> &mut [f64] {
     // SAFETY: DVec2 is `repr(C)` of two f64 (glam), so n of them are 2n f64 with the same
     // alignment, and the borrow is carried over.
     unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut f64, 2 * v.len()) }
@@ -190,6 +196,23 @@ pub fn max_displacement2(pos: &[DVec2], reference: &[DVec2]) -> f64 {
             .with_min_len(MIN_LEN)
             .map(d2)
             .reduce(|| 0.0, f64::max)
+    }
+}
+
+/// The largest (|F|/m)², m²/s⁴, and the largest 1/m, 1/kg, over the particles (NaN ignored;
+/// maxima, so the same for any split over threads).
+pub fn max_accel2_and_inv_mass(force: &[DVec2], inv_mass: &[f64]) -> (f64, f64) {
+    let each = |(f, im): (&DVec2, &f64)| (f.length_squared() * (im * im), *im);
+    let max = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+    if rayon::current_num_threads() == 1 {
+        force.iter().zip(inv_mass).map(each).fold((0.0, 0.0), max)
+    } else {
+        force
+            .par_iter()
+            .zip(inv_mass.par_iter())
+            .with_min_len(MIN_LEN)
+            .map(each)
+            .reduce(|| (0.0, 0.0), max)
     }
 }
 

@@ -28,6 +28,7 @@
 pub mod analysis;
 pub mod bench;
 pub mod biaxial;
+pub mod block_pass;
 pub mod cli;
 pub mod contact;
 pub mod diagnostics;

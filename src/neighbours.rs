@@ -28,6 +28,10 @@ pub struct PairList {
     /// `block_start[b]..block_start[b + 1]` (those whose i is in the block).
     #[serde(default)]
     pub block_start: Vec<usize>,
+    /// The last block the pairs of block b reach: the largest block of their j (b itself when
+    /// none leaves it). Derived from `pairs` (not written to restart files).
+    #[serde(skip)]
+    pub block_reach: Vec<usize>,
 }
 
 impl PairList {
@@ -68,6 +72,16 @@ impl PairList {
             })
             .collect();
         *self.block_start.last_mut().expect("at least one block") = self.pairs.len();
+        let block = crate::forces::BLOCK;
+        self.block_reach = (0..blocks)
+            .map(|b| {
+                let own = &self.pairs[self.block_start[b]..self.block_start[b + 1]];
+                own.iter()
+                    .map(|&[_, j]| j as usize / block)
+                    .fold(b, usize::max)
+                    .min(blocks - 1)
+            })
+            .collect();
     }
 
     /// The fraction of pairs whose j lies in a later block than their i (their force on j is

@@ -89,6 +89,9 @@ pub struct World {
     pub work_in: f64,
     /// Number of neighbour-list builds.
     pub neighbour_builds: u64,
+    /// Steps whose kick, drift and pair forces ran as one sweep ([`crate::block_pass`]).
+    #[serde(default)]
+    pub swept_steps: u64,
     /// Per wall, the offset and time at which its current control took over (prescribed paths
     /// are relative to them).
     path_origins: Vec<(f64, f64)>,
@@ -119,6 +122,12 @@ pub struct World {
     /// The smallest radius, m (0: not yet known; found at the next force evaluation).
     #[serde(skip)]
     min_radius: f64,
+    /// Bounds from the last step inside a [`World::run`], for deciding whether the next may
+    /// sweep ([`World::sweep_keeps_list`]): the largest |v|² after its drift, m²/s², an upper
+    /// bound on max |F|/m of its forces, m/s², and the largest 1/m, 1/kg (NaN: unknown, do not
+    /// sweep).
+    #[serde(skip, default = "unknown_bounds")]
+    last_bounds: (f64, f64, f64),
     /// Spatial reordering: the fraction of cross-block pairs right after the last reorder
     /// (`None` before the first) and at the last neighbour build.
     #[serde(default)]
@@ -156,6 +165,10 @@ fn infinite() -> f64 {
     f64::INFINITY
 }
 
+fn unknown_bounds() -> (f64, f64, f64) {
+    (f64::NAN, f64::NAN, f64::NAN)
+}
+
 impl World {
     /// A world at t = 0; forces are evaluated at once so the first half kick has them.
     pub fn new(
@@ -176,6 +189,7 @@ impl World {
             time: 0.0,
             work_in: 0.0,
             neighbour_builds: 0,
+            swept_steps: 0,
             path_origins,
             build_pos: Vec::new(),
             move_bound: f64::INFINITY,
@@ -187,6 +201,7 @@ impl World {
             scratch: forces::Scratch::default(),
             min_radius: 0.0,
             locality: Locality::default(),
+            last_bounds: unknown_bounds(),
         };
         world.rebuild_neighbours();
         world.clear_forces();
@@ -222,22 +237,51 @@ impl World {
             self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
             self.torque_stale = false;
         }
-        // 1. First half kick v(t+Δt/2) = v(t) + F(t)/m·Δt/2, and
-        // 2. drift x(t+Δt) = x(t) + v(t+Δt/2)·Δt, in one pass (which clears F for stage 4);
-        //    stress walls kick, driven walls follow their path.
-        let kicks = if kick_pending { 2 } else { 1 };
-        let max_speed2 = integrate::kick_drift(&mut self.particles, dt, rotation, kicks);
-        self.move_bound += max_speed2.sqrt() * dt;
+        // 1–2 for the walls: stress walls kick, driven walls follow their path.
         self.kick_walls(dt);
         self.move_walls(dt);
         self.time = self.time_at(self.step + 1);
         self.step += 1;
-        // 3. Neighbour list: rebuilt only when something moved more than half the skin.
-        if self.neighbours_stale() {
-            self.rebuild_neighbours();
-        }
-        // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
-        let flagged = self.compute_forces(!defer_kick);
+        let kicks = if kick_pending { 2 } else { 1 };
+        let flagged = if kick_pending && self.sweep_keeps_list(dt) {
+            // 1, 2 and 4a in one sweep, block by block (`block_pass`): when the drift cannot
+            // make the neighbour list stale, stage 3 has nothing to do before the forces.
+            let out = self.sweep(dt, rotation, kicks, !defer_kick);
+            self.swept_steps += 1;
+            self.move_bound += out.max_speed2.sqrt() * dt;
+            let stale = self.neighbours_stale();
+            debug_assert!(!stale, "the sweep's bound ruled a rebuild out");
+            let wall_max = self.wall_and_body_forces();
+            // |F|/m ≤ max|F|·max(1/m) with gravity added after the forces were taken.
+            let max_inv_mass = self.last_bounds.2;
+            let g = self.settings.gravity.length();
+            let accel = out.max_force2.max(wall_max).sqrt() * max_inv_mass + g;
+            self.last_bounds = (out.max_speed2, accel, max_inv_mass);
+            if stale {
+                self.rebuild_neighbours();
+            }
+            out.flagged
+        } else {
+            // 1. First half kick v(t+Δt/2) = v(t) + F(t)/m·Δt/2, and
+            // 2. drift x(t+Δt) = x(t) + v(t+Δt/2)·Δt, in one pass (which clears F for stage 4).
+            let max_speed2 = integrate::kick_drift(&mut self.particles, dt, rotation, kicks);
+            self.move_bound += max_speed2.sqrt() * dt;
+            // 3. Neighbour list: rebuilt only when something moved more than half the skin.
+            if self.neighbours_stale() {
+                self.rebuild_neighbours();
+            }
+            // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
+            let flagged = self.compute_forces(!defer_kick);
+            self.last_bounds = if defer_kick {
+                let p = &self.particles;
+                let (accel2, max_inv_mass) =
+                    integrate::max_accel2_and_inv_mass(&p.force, &p.inv_mass);
+                (max_speed2, accel2.sqrt(), max_inv_mass)
+            } else {
+                unknown_bounds()
+            };
+            flagged
+        };
         self.torque_stale |= rotation;
         // 5. Second half kick: v(t+Δt) = v(t+Δt/2) + F(t+Δt)/m·Δt/2.
         if !defer_kick {
@@ -251,6 +295,56 @@ impl World {
             integrate::half_kick(&mut self.particles, dt, rotation);
         }
         checked
+    }
+
+    /// True when this step's drift cannot make the neighbour list stale, so stages 1, 2 and 4a
+    /// may run as one sweep: the list would be rebuilt when the running bound on the distance
+    /// moved exceeds its limit ([`World::neighbours_stale`]), and this step adds at most
+    /// max|v(t+Δt/2)|·Δt ≤ (max|v(t−Δt/2)| + Δt·max|F(t)|/m)·Δt (two half kicks of the last
+    /// step's forces), with a margin for rounding. Unknown bounds (the first step of a run, a
+    /// NaN) say no.
+    fn sweep_keeps_list(&self, dt: f64) -> bool {
+        let (speed2, accel, _) = self.last_bounds;
+        let reach = (self.move_bound + (speed2.sqrt() + dt * accel) * dt) * (1.0 + 1e-6);
+        reach.is_finite() && !self.beyond_skin(reach)
+    }
+
+    /// Stages 1, 2 and 4a in one sweep ([`crate::block_pass`]).
+    fn sweep(
+        &mut self,
+        dt: f64,
+        rotation: bool,
+        kicks: u32,
+        keep_pair_forces: bool,
+    ) -> crate::block_pass::SweepOutcome {
+        let overlap = self.overlap_limits();
+        let law = self.law;
+        let arrays = PairArrays {
+            pairs: &self.pairs.pairs,
+            history: &mut self.pairs.history,
+            force: &mut self.pairs.force,
+            block_start: &self.pairs.block_start,
+        };
+        let (p, reach, scratch) = (
+            &mut self.particles,
+            &self.pairs.block_reach[..],
+            &mut self.scratch,
+        );
+        dispatch_law!(law, |n, t| crate::block_pass::sweep(
+            crate::block_pass::SweepArgs {
+                normal: n,
+                tangential: t,
+                dt,
+                overlap,
+                keep_pair_forces,
+                rotation,
+                kicks,
+            },
+            p,
+            arrays,
+            reach,
+            scratch
+        ))
     }
 
     /// The time at step `step` with the current Δt, s.
@@ -348,6 +442,19 @@ impl World {
     /// rebuilt at exactly the steps a measurement at every step would choose, without reading
     /// the build positions on the other steps.
     fn neighbours_stale(&mut self) -> bool {
+        // The margin covers the rounding of the running sum.
+        if !self.beyond_skin(self.move_bound * (1.0 + 1e-9)) {
+            return false;
+        }
+        let exact = integrate::max_displacement2(&self.particles.pos, &self.build_pos).sqrt();
+        self.move_bound = exact;
+        self.beyond_skin(exact)
+    }
+
+    /// True when particles that moved up to `d` since the last build could have come within
+    /// reach of a pair or wall the list lacks: d beyond half the skin, or d plus the walls'
+    /// travel beyond the skin.
+    fn beyond_skin(&self, d: f64) -> bool {
         let (skin, half_skin) = (self.settings.skin, 0.5 * self.settings.skin);
         let wall_moved = self
             .walls
@@ -355,14 +462,7 @@ impl World {
             .zip(&self.build_wall_offsets)
             .map(|(w, u)| (w.offset - u).abs())
             .fold(0.0, f64::max);
-        let over = |d: f64| d > half_skin || d + wall_moved > skin;
-        // The margin covers the rounding of the running sum.
-        if !over(self.move_bound * (1.0 + 1e-9)) {
-            return false;
-        }
-        let exact = integrate::max_displacement2(&self.particles.pos, &self.build_pos).sqrt();
-        self.move_bound = exact;
-        over(exact)
+        d > half_skin || d + wall_moved > skin
     }
 
     /// Rebuilds the pair list and the wall candidate lists, keeping contact history. A world of
@@ -464,12 +564,31 @@ impl World {
     /// are kept for [`World::outcomes`] when `keep_pair_forces`. Returns true when the pair
     /// loop saw an overlap beyond the limit or a position that is not finite.
     fn compute_forces(&mut self, keep_pair_forces: bool) -> bool {
+        let flagged = self.pair_forces(keep_pair_forces);
+        self.wall_and_body_forces();
+        flagged
+    }
+
+    /// The pair loop's overlap limits: (the limit, the limit × the smallest radius).
+    fn overlap_limits(&mut self) -> (f64, f64) {
+        if self.min_radius <= 0.0 || self.min_radius.is_nan() {
+            let r = &self.particles.radius;
+            self.min_radius = r.iter().cloned().fold(f64::INFINITY, f64::min);
+        }
+        let limit = self.settings.max_overlap;
+        (limit, limit * self.min_radius)
+    }
+
+    /// Stage 4a on its own (see [`World::compute_forces`]).
+    fn pair_forces(&mut self, keep_pair_forces: bool) -> bool {
         let dt = self.settings.dt;
         let law = self.law;
+        let (limit, flag_overlap) = self.overlap_limits();
         // 4a. Pair contacts, block by block in parallel, in a fixed order of additions
         //     (bit-identical for any number of threads, see `forces`).
         let p = &mut self.particles;
         let state = PairState {
+            base: 0,
             pos: &p.pos,
             vel: &p.vel,
             omega: &p.omega,
@@ -481,12 +600,8 @@ impl World {
             force: &mut self.pairs.force,
             block_start: &self.pairs.block_start,
         };
-        if self.min_radius <= 0.0 || self.min_radius.is_nan() {
-            self.min_radius = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-        }
-        let flag_overlap = self.settings.max_overlap * self.min_radius;
         let scratch = &mut self.scratch;
-        let flagged = dispatch_law!(law, |n, t| forces::pair_forces(
+        dispatch_law!(law, |n, t| forces::pair_forces(
             n,
             t,
             state,
@@ -495,19 +610,27 @@ impl World {
             &mut p.torque,
             scratch,
             dt,
-            (self.settings.max_overlap, flag_overlap),
+            (limit, flag_overlap),
             keep_pair_forces
-        ));
+        ))
+    }
+
+    /// Stages 4b–4d: wall contacts, gravity, the stress-controlled walls' accelerations.
+    /// Returns the largest |F|² of a particle a wall touched, after the wall's force, N².
+    fn wall_and_body_forces(&mut self) -> f64 {
+        let dt = self.settings.dt;
+        let mut max_force2 = 0.0f64;
         // 4b. Wall contacts, wall by wall, particle by particle (few: O(√N)).
         for w in &mut self.walls {
             let wall_law = w.law;
-            dispatch_law!(wall_law, |n, t| forces::wall_forces(
+            let f2 = dispatch_law!(wall_law, |n, t| forces::wall_forces(
                 n,
                 t,
                 &mut self.particles,
                 w,
                 dt
             ));
+            max_force2 = max_force2.max(f2);
         }
         // 4c. Body force.
         let g = self.settings.gravity;
@@ -536,7 +659,7 @@ impl World {
             };
             self.walls[k].acceleration = a;
         }
-        flagged
+        max_force2
     }
 
     /// What every candidate pair did in the last force evaluation, from the stored pair forces,

@@ -76,6 +76,12 @@ fn one_and_two_threads_give_bit_identical_results() {
         a.contact_count()
     );
     assert!(a.neighbour_builds > 1, "the neighbour list was rebuilt");
+    assert!(
+        a.swept_steps > 1000 && a.swept_steps == b.swept_steps,
+        "both swept the same steps ({} and {} of 1500)",
+        a.swept_steps,
+        b.swept_steps
+    );
     let bits = crate::support::state_bits;
     assert!(bits(&a) == bits(&b), "1 and 2 threads differ");
     assert_eq!(a.pairs.history, b.pairs.history);
@@ -83,15 +89,30 @@ fn one_and_two_threads_give_bit_identical_results() {
 
 #[test]
 fn a_run_of_many_steps_equals_as_many_single_steps_bit_for_bit() {
-    // `World::run` applies one step's second half kick and the next one's first in one pass.
+    // `World::run` applies one step's second half kick and the next one's first in one pass,
+    // and sweeps kick, drift and pair forces block by block on the steps that need no
+    // neighbour rebuild; `World::step` does each stage over all particles in turn.
     let mut a = scene();
     let mut b = a.clone();
-    a.run(300).unwrap();
-    for _ in 0..300 {
+    let builds = a.neighbour_builds;
+    a.run(1200).unwrap();
+    for _ in 0..1200 {
         b.step().unwrap();
     }
+    assert!(
+        a.neighbour_builds > builds,
+        "the run rebuilt its neighbour list"
+    );
+    assert_eq!(a.neighbour_builds, b.neighbour_builds, "at the same steps");
+    assert!(
+        a.swept_steps > 1000 && b.swept_steps == 0,
+        "the run swept ({} of 1200 steps), single steps did not ({})",
+        a.swept_steps,
+        b.swept_steps
+    );
     let bits = crate::support::state_bits;
-    assert!(bits(&a) == bits(&b), "run(300) and 300 × step() differ");
+    assert!(bits(&a) == bits(&b), "run(1200) and 1200 × step() differ");
+    assert_eq!(a.pairs.history, b.pairs.history);
 }
 
 #[test]
