@@ -362,7 +362,9 @@ impl World {
     /// Runs `steps` steps, stopping at the first failure. Bit-identical to calling
     /// [`World::step`] `steps` times; inside the run the second half kick of each step and the
     /// first of the next are applied in one pass over the particles (the same two additions,
-    /// one pass of memory traffic less).
+    /// one pass of memory traffic less), and on the steps that cannot need a neighbour rebuild
+    /// the kicks, the drift and the pair forces run as one sweep, block by block
+    /// ([`crate::block_pass`]; counted in [`World::swept_steps`]).
     pub fn run(&mut self, steps: u64) -> Result<(), Diagnosis> {
         for k in 0..steps {
             self.advance(k > 0, k + 1 < steps)?;
