@@ -3,6 +3,7 @@
 
 mod support;
 
+mod alloc;
 mod analysis;
 mod biaxial;
 mod cli;
