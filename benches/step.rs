@@ -4,10 +4,6 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dem::bench::{bench_world, BenchLaw};
 
-/// As in the `dem` binary: large arrays on staggered page offsets.
-#[global_allocator]
-static ALLOC: dem::alloc::Staggered = dem::alloc::Staggered;
-
 fn step(c: &mut Criterion) {
     let mut group = c.benchmark_group("step");
     group.sample_size(20);

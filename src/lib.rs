@@ -25,7 +25,6 @@
 //! checks the TOML input, [`output`] writes CSV, [`timestep`] holds the analytic collision and
 //! stability formulas, [`cli`] is the `dem` program.
 
-pub mod alloc;
 pub mod analysis;
 pub mod bench;
 pub mod biaxial;

@@ -63,27 +63,6 @@ impl Particles {
         self.torque.push(0.0);
     }
 
-    /// Moves every array to a fresh allocation at a page offset of its own (7 cache lines
-    /// apart, `pos` and `force` half a page apart), so that loads of one array and stores to
-    /// another at the same index never share their low 12 address bits (4K aliasing,
-    /// [`crate::alloc`]). Values are unchanged; without the staggering allocator it only copies.
-    pub fn spread_in_pages(&mut self) {
-        fn copy<T: Copy>(v: &mut Vec<T>, lines: usize) {
-            *v = crate::alloc::at_offset(lines, || v.to_vec());
-        }
-        copy(&mut self.pos, 0);
-        copy(&mut self.vel, 7);
-        copy(&mut self.omega, 14);
-        copy(&mut self.radius, 21);
-        copy(&mut self.mass, 25);
-        copy(&mut self.force, 32);
-        copy(&mut self.torque, 39);
-        copy(&mut self.angle, 46);
-        copy(&mut self.id, 50);
-        copy(&mut self.inv_mass, 53);
-        copy(&mut self.inv_inertia, 60);
-    }
-
     /// True when the particles are in their input order (index = id).
     pub fn in_input_order(&self) -> bool {
         self.id.iter().enumerate().all(|(k, &id)| k as u32 == id)

@@ -68,7 +68,6 @@ pub fn load_with(path: &Path) -> anyhow::Result<(World, Option<serde_json::Value
     let mut world = file.world;
     let n = world.particles.len();
     world.pairs.repair(n);
-    world.particles.spread_in_pages();
     world.particles.repair_ids();
     Ok((world, file.experiment))
 }

@@ -204,7 +204,6 @@ impl World {
             last_bounds: unknown_bounds(),
         };
         world.rebuild_neighbours();
-        world.particles.spread_in_pages();
         world.clear_forces();
         world.compute_forces(true);
         world
@@ -522,7 +521,6 @@ impl World {
             new_index[old as usize] = k as u32;
         }
         self.particles.permute(order);
-        self.particles.spread_in_pages();
         let pl = &mut self.pairs;
         let mut moved: Vec<([u32; 2], contact::PackedHistory, DVec2)> = pl
             .pairs

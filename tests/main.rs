@@ -3,7 +3,6 @@
 
 mod support;
 
-mod alloc;
 mod analysis;
 mod biaxial;
 mod cli;
