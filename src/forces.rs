@@ -348,9 +348,17 @@ impl Block<'_> {
         let deferred = &mut *self.deferred;
         let mut flagged = false;
         let needs_a12 = normal.needs_a12();
-        // The particle arrays as f64, and the pair index vectors' bound.
-        let (px, vx) = (pos.as_ptr() as *const f64, vel.as_ptr() as *const f64);
-        let (ap, wp) = (radius.as_ptr(), omega.as_ptr());
+        // The particle arrays as f64, moved back by `base` so that the pairs' own indices address
+        // them (only in-bounds addresses are ever read: the indices are checked below), and the
+        // pair index vectors' bound.
+        let (px, vx) = (
+            (pos.as_ptr() as *const f64).wrapping_sub(2 * base),
+            (vel.as_ptr() as *const f64).wrapping_sub(2 * base),
+        );
+        let (ap, wp) = (
+            radius.as_ptr().wrapping_sub(base),
+            omega.as_ptr().wrapping_sub(base),
+        );
         let low32 = _mm512_set1_epi64(0xffff_ffff);
         let (bound, base_v) = (_mm512_set1_epi64(n as i64), _mm512_set1_epi64(base as i64));
         // Eight histories are 16 f64 (`PackedHistory` is repr(C): signed δmax, ξ): two loads,
@@ -380,34 +388,33 @@ impl Block<'_> {
                 if let Some(next) = all_pairs.get(8 * c + AHEAD..8 * c + AHEAD + 8) {
                     for &[_, j] in next {
                         let f = fp.wrapping_add(2 * (j as usize).wrapping_sub(first));
-                        let j = (j as usize).wrapping_sub(base).min(n - 1);
-                        // SAFETY: j < n; a prefetch reads nothing and cannot fault.
-                        unsafe {
-                            _mm_prefetch::<_MM_HINT_T0>(px.add(2 * j) as *const i8);
-                            _mm_prefetch::<_MM_HINT_T0>(vx.add(2 * j) as *const i8);
-                            _mm_prefetch::<_MM_HINT_T0>(f as *const i8);
-                        }
+                        let j = (j as usize).clamp(base, base + n - 1);
+                        // A prefetch reads nothing and cannot fault (j is in the arrays anyway).
+                        _mm_prefetch::<_MM_HINT_T0>(px.wrapping_add(2 * j) as *const i8);
+                        _mm_prefetch::<_MM_HINT_T0>(vx.wrapping_add(2 * j) as *const i8);
+                        _mm_prefetch::<_MM_HINT_T0>(f as *const i8);
                     }
                 }
             }
             // SAFETY: the chunk holds eight [u32; 2], 64 bytes.
             let ij = unsafe { _mm512_loadu_si512(pairs.as_ptr() as *const _) };
             let (iv, jv) = (_mm512_and_si512(ij, low32), _mm512_srli_epi64::<32>(ij));
-            // The indices into the state arrays (from `base`), with one bounds check for all
-            // the gathers of the chunk (an index below `base` wraps to a large one).
+            // One bounds check for all the gathers of the chunk: every index in base..base + n
+            // (one below `base` wraps to a large one).
             let (ir, jr) = (_mm512_sub_epi64(iv, base_v), _mm512_sub_epi64(jv, base_v));
             let beyond = _mm512_cmpge_epu64_mask(ir, bound) | _mm512_cmpge_epu64_mask(jr, bound);
             assert!(beyond == 0, "pair index beyond the particles");
-            let (i2, j2) = (_mm512_slli_epi64::<1>(ir), _mm512_slli_epi64::<1>(jr));
-            // SAFETY: every index is below n, the length of all four arrays; DVec2 is two f64.
+            let (i2, j2) = (_mm512_slli_epi64::<1>(iv), _mm512_slli_epi64::<1>(jv));
+            // SAFETY: every index is in base..base + n, so every address is in the four arrays
+            // (of length n from `base`); DVec2 is two f64.
             let (xi, yi, xj, yj, ai, aj) = unsafe {
                 (
                     V8::gather(i2, px),
-                    V8::gather(i2, px.add(1)),
+                    V8::gather(i2, px.wrapping_add(1)),
                     V8::gather(j2, px),
-                    V8::gather(j2, px.add(1)),
-                    V8::gather(ir, ap),
-                    V8::gather(jr, ap),
+                    V8::gather(j2, px.wrapping_add(1)),
+                    V8::gather(iv, ap),
+                    V8::gather(jv, ap),
                 )
             };
             let (dx, dy) = (xi - xj, yi - yj);
@@ -433,9 +440,9 @@ impl Block<'_> {
             let (vxi, vyi, vxj, vyj) = unsafe {
                 (
                     V8::gather(i2, vx),
-                    V8::gather(i2, vx.add(1)),
+                    V8::gather(i2, vx.wrapping_add(1)),
                     V8::gather(j2, vx),
-                    V8::gather(j2, vx.add(1)),
+                    V8::gather(j2, vx.wrapping_add(1)),
                 )
             };
             let (vrx, vry) = (vxi - vxj, vyi - vyj);
@@ -460,7 +467,7 @@ impl Block<'_> {
             let (fx, fy, ti, tj) = if T::ACTIVE {
                 let (tx, ty) = (-ny, nx);
                 // SAFETY: as above.
-                let (wi, wj) = unsafe { (V8::gather(ir, wp), V8::gather(jr, wp)) };
+                let (wi, wj) = unsafe { (V8::gather(iv, wp), V8::gather(jv, wp)) };
                 let vt = (vrx * tx + vry * ty) - (li * wi + lj * wj);
                 let ft = tangential.force_v8((total, adhesion), vt, dt, &mut xi_t, &mut sliding);
                 (

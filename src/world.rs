@@ -243,7 +243,11 @@ impl World {
         self.time = self.time_at(self.step + 1);
         self.step += 1;
         let kicks = if kick_pending { 2 } else { 1 };
-        let flagged = if kick_pending && self.sweep_keeps_list(dt) {
+        // The sweep pays on several threads over several blocks (one barrier and one pass of
+        // memory traffic less: −5 to −12 % at 5·10⁴–10⁶ disks on two threads); on one thread
+        // the separate passes measured as fast or faster, and one block is in the cache anyway.
+        let sweep = self.particles.len() > forces::BLOCK && rayon::current_num_threads() > 1;
+        let flagged = if sweep && kick_pending && self.sweep_keeps_list(dt) {
             // 1, 2 and 4a in one sweep, block by block (`block_pass`): when the drift cannot
             // make the neighbour list stale, stage 3 has nothing to do before the forces.
             let out = self.sweep(dt, rotation, kicks, !defer_kick);
@@ -362,9 +366,10 @@ impl World {
     /// Runs `steps` steps, stopping at the first failure. Bit-identical to calling
     /// [`World::step`] `steps` times; inside the run the second half kick of each step and the
     /// first of the next are applied in one pass over the particles (the same two additions,
-    /// one pass of memory traffic less), and on the steps that cannot need a neighbour rebuild
-    /// the kicks, the drift and the pair forces run as one sweep, block by block
-    /// ([`crate::block_pass`]; counted in [`World::swept_steps`]).
+    /// one pass of memory traffic less), and — on several threads, over several blocks — on
+    /// the steps that cannot need a neighbour rebuild the kicks, the drift and the pair forces
+    /// run as one sweep, block by block ([`crate::block_pass`]; counted in
+    /// [`World::swept_steps`]).
     pub fn run(&mut self, steps: u64) -> Result<(), Diagnosis> {
         for k in 0..steps {
             self.advance(k > 0, k + 1 < steps)?;

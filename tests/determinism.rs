@@ -76,9 +76,10 @@ fn one_and_two_threads_give_bit_identical_results() {
         a.contact_count()
     );
     assert!(a.neighbour_builds > 1, "the neighbour list was rebuilt");
+    // One thread runs the stages as separate passes, two sweep them block by block.
     assert!(
-        a.swept_steps > 1000 && a.swept_steps == b.swept_steps,
-        "both swept the same steps ({} and {} of 1500)",
+        a.swept_steps == 0 && b.swept_steps > 1000,
+        "one thread swept {} steps, two {} of 1500",
         a.swept_steps,
         b.swept_steps
     );
@@ -92,13 +93,20 @@ fn a_run_of_many_steps_equals_as_many_single_steps_bit_for_bit() {
     // `World::run` applies one step's second half kick and the next one's first in one pass,
     // and sweeps kick, drift and pair forces block by block on the steps that need no
     // neighbour rebuild; `World::step` does each stage over all particles in turn.
-    let mut a = scene();
-    let mut b = a.clone();
-    let builds = a.neighbour_builds;
-    a.run(1200).unwrap();
-    for _ in 0..1200 {
-        b.step().unwrap();
-    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (a, b, builds) = pool.install(|| {
+        let mut a = scene();
+        let mut b = a.clone();
+        let builds = a.neighbour_builds;
+        a.run(1200).unwrap();
+        for _ in 0..1200 {
+            b.step().unwrap();
+        }
+        (a, b, builds)
+    });
     assert!(
         a.neighbour_builds > builds,
         "the run rebuilt its neighbour list"
