@@ -29,8 +29,8 @@ use std::sync::Mutex;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::contact::{NormalLaw, PackedHistory, TangentialLaw};
-use crate::forces::{self, Block, Deferred, Encoding, PairArrays, PairState, BLOCK};
+use crate::contact::{NormalLaw, TangentialLaw};
+use crate::forces::{self, Block, Encoding, PairArrays, PairPart, PairState, BLOCK};
 use crate::integrate::KickArgs;
 use crate::particles::Particles;
 
@@ -113,14 +113,6 @@ struct Shared {
 unsafe impl Send for Shared {}
 unsafe impl Sync for Shared {}
 
-/// One block's pair-list slices, handed to the thread that claims the block.
-struct Part<'a> {
-    pairs: &'a [[u32; 2]],
-    history: &'a mut [PackedHistory],
-    pair_force: &'a mut [DVec2],
-    deferred: &'a mut Vec<Deferred>,
-}
-
 /// The laws, Δt, the overlap limits (`(limit, limit × smallest radius)`), whether pair forces
 /// are kept for outputs, whether the particles rotate, and the number of half kicks (2: the
 /// previous step's second half kick is applied first).
@@ -155,21 +147,9 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     let epoch = progress.epoch;
     let drifted = &progress.drifted[..];
     // Every block's share of the pair list, claimed once.
-    let mut parts = Vec::with_capacity(blocks);
-    let (mut hist, mut pf) = (arrays.history, arrays.force);
-    for (b, list) in deferred.iter_mut().enumerate() {
-        let (lo, hi) = (arrays.block_start[b], arrays.block_start[b + 1]);
-        let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(hi - lo);
-        let (f, f_rest) = std::mem::take(&mut pf).split_at_mut(hi - lo);
-        (hist, pf) = (h_rest, f_rest);
-        list.clear();
-        parts.push(Mutex::new(Some(Part {
-            pairs: &arrays.pairs[lo..hi],
-            history: h,
-            pair_force: f,
-            deferred: list,
-        })));
-    }
+    let parts: Vec<_> = forces::split_pairs(arrays, deferred)
+        .map(|part| Mutex::new(Some(part)))
+        .collect();
     let Particles {
         pos,
         vel,
@@ -205,7 +185,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     };
     let (radius, inv_mass, inv_inertia) = (&radius[..], &inv_mass[..], &inv_inertia[..]);
     let encoding = Encoding::current();
-    let block = |b: usize, part: Part<'_>| -> SweepOutcome {
+    let block = |b: usize, part: PairPart<'_>| -> SweepOutcome {
         let shared: Shared = shared; // the whole struct (Sync), not its fields
         let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
         let m = hi - lo;

@@ -145,30 +145,23 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     scratch.deferred.resize_with(blocks, Vec::new);
     // Split every array at the block boundaries: each task gets its own slices.
     let mut tasks = Vec::with_capacity(blocks);
-    let (mut hist, mut pf) = (arrays.history, arrays.force);
     let mut f_rest: &mut [DVec2] = &mut *force;
     let mut t_rest: &mut [f64] = if T::ACTIVE { &mut *torque } else { &mut [] };
-    for (b, deferred) in scratch.deferred.iter_mut().enumerate() {
-        let (lo, hi) = (arrays.block_start[b], arrays.block_start[b + 1]);
-        let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(hi - lo);
-        let (p, p_rest) = std::mem::take(&mut pf).split_at_mut(hi - lo);
-        hist = h_rest;
-        pf = p_rest;
+    for (b, part) in split_pairs(arrays, &mut scratch.deferred).enumerate() {
         let n_f = BLOCK.min(f_rest.len());
         let (f, f_next) = std::mem::take(&mut f_rest).split_at_mut(n_f);
         f_rest = f_next;
         let n_t = BLOCK.min(t_rest.len());
         let (t, t_next) = std::mem::take(&mut t_rest).split_at_mut(n_t);
         t_rest = t_next;
-        deferred.clear();
         tasks.push(Block {
             first: b * BLOCK,
-            pairs: &arrays.pairs[lo..hi],
-            history: h,
-            pair_force: p,
+            pairs: part.pairs,
+            history: part.history,
+            pair_force: part.pair_force,
             force: f,
             torque: t,
-            deferred,
+            deferred: part.deferred,
         });
     }
     let encoding = Encoding::current();
@@ -187,6 +180,38 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     // The deferred shares, block by block, in pair order.
     add_deferred(scratch, force, torque, T::ACTIVE);
     flagged
+}
+
+/// One block's share of the pair list: its pairs, their histories and stored forces, and its
+/// (cleared) deferred list.
+pub(crate) struct PairPart<'a> {
+    pub pairs: &'a [[u32; 2]],
+    pub history: &'a mut [PackedHistory],
+    pub pair_force: &'a mut [DVec2],
+    pub deferred: &'a mut Vec<Deferred>,
+}
+
+/// The pair list split at the block boundaries, block by block, with one deferred list each
+/// (cleared).
+pub(crate) fn split_pairs<'a>(
+    arrays: PairArrays<'a>,
+    deferred: &'a mut [Vec<Deferred>],
+) -> impl Iterator<Item = PairPart<'a>> {
+    let (mut hist, mut pf) = (arrays.history, arrays.force);
+    let (pairs, starts) = (arrays.pairs, arrays.block_start);
+    deferred.iter_mut().enumerate().map(move |(b, list)| {
+        let (lo, hi) = (starts[b], starts[b + 1]);
+        let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(hi - lo);
+        let (f, f_rest) = std::mem::take(&mut pf).split_at_mut(hi - lo);
+        (hist, pf) = (h_rest, f_rest);
+        list.clear();
+        PairPart {
+            pairs: &pairs[lo..hi],
+            history: h,
+            pair_force: f,
+            deferred: list,
+        }
+    })
 }
 
 /// Adds the deferred shares of the last pair loop to `force`/`torque`, block by block in pair

@@ -243,11 +243,8 @@ impl World {
         self.time = self.time_at(self.step + 1);
         self.step += 1;
         let kicks = if kick_pending { 2 } else { 1 };
-        // The sweep pays on several threads over several blocks (one barrier and one pass of
-        // memory traffic less: −5 to −12 % at 5·10⁴–10⁶ disks on two threads); on one thread
-        // the separate passes measured as fast or faster, and one block is in the cache anyway.
-        let sweep = self.particles.len() > forces::BLOCK && rayon::current_num_threads() > 1;
-        let flagged = if sweep && kick_pending && self.sweep_keeps_list(dt) {
+        let sweeps = self.sweeps();
+        let flagged = if sweeps && kick_pending && self.sweep_keeps_list(dt) {
             // 1, 2 and 4a in one sweep, block by block (`block_pass`): when the drift cannot
             // make the neighbour list stale, stage 3 has nothing to do before the forces.
             let out = self.sweep(dt, rotation, kicks, !defer_kick);
@@ -276,7 +273,8 @@ impl World {
             }
             // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
             let flagged = self.compute_forces(!defer_kick);
-            self.last_bounds = if defer_kick {
+            // The bounds only a next step of this run that may sweep reads.
+            self.last_bounds = if defer_kick && sweeps {
                 let p = &self.particles;
                 let (accel2, max_inv_mass) =
                     integrate::max_accel2_and_inv_mass(&p.force, &p.inv_mass);
@@ -299,6 +297,14 @@ impl World {
             integrate::half_kick(&mut self.particles, dt, rotation);
         }
         checked
+    }
+
+    /// True when this world's steps may sweep: on several threads over several blocks, where
+    /// the sweep pays (one barrier and one pass of memory traffic less: −5 to −12 % at
+    /// 5·10⁴–10⁶ disks on two threads); on one thread the separate passes measured as fast or
+    /// faster, and one block is in the cache anyway.
+    fn sweeps(&self) -> bool {
+        self.particles.len() > forces::BLOCK && rayon::current_num_threads() > 1
     }
 
     /// True when this step's drift cannot make the neighbour list stale, so stages 1, 2 and 4a
