@@ -237,6 +237,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
                 first: lo,
                 pairs: part.pairs,
                 history: part.history,
+                live: part.live,
                 pair_force: part.pair_force,
                 force: std::slice::from_raw_parts_mut(shared.force.add(lo), m),
                 torque: if T::ACTIVE {

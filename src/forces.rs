@@ -19,7 +19,10 @@
 //! (overlap, normal force, torques) follows from them and the positions
 //! ([`crate::world::World::outcomes`]). A frictionless law leaves torques and the tangential
 //! history alone, a law without history (linear) never writes history: each scene pays for the
-//! parts it uses (the law is a type parameter, see [`crate::dispatch_law`]).
+//! parts it uses (the law is a type parameter, see [`crate::dispatch_law`]). A group of eight
+//! pairs none of which touches reads and writes no history unless it holds some
+//! ([`crate::neighbours::PairList::live`]; each block's touching pairs come first, so such
+//! groups are common): its pairs end their contacts as any non-touching pair does.
 
 // `!(a < b)` on purpose: a NaN takes the not-touching branch, where it is flagged.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -107,9 +110,10 @@ impl<'a> PairState<'a> {
     }
 }
 
-/// The per-pair arrays of the pair list, with the block partition.
+/// The per-pair arrays of the pair list, with the block partition
+/// ([`crate::neighbours::PairList`] describes each).
 pub struct PairArrays<'a> {
-    /// (i, j), sorted.
+    /// (i, j), block by block.
     pub pairs: &'a [[u32; 2]],
     /// Contact history per pair.
     pub history: &'a mut [PackedHistory],
@@ -117,6 +121,8 @@ pub struct PairArrays<'a> {
     pub force: &'a mut [DVec2],
     /// Pair ranges of the blocks.
     pub block_start: &'a [usize],
+    /// Per block, per group of eight pairs: 0 where every history of the group is zero.
+    pub live: &'a mut [u8],
 }
 
 /// All pair forces added to `force`/`torque` (zero on entry; torques only with friction), the
@@ -158,6 +164,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
             first: b * BLOCK,
             pairs: part.pairs,
             history: part.history,
+            live: part.live,
             pair_force: part.pair_force,
             force: f,
             torque: t,
@@ -182,11 +189,12 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     flagged
 }
 
-/// One block's share of the pair list: its pairs, their histories and stored forces, and its
-/// (cleared) deferred list.
+/// One block's share of the pair list: its pairs, their histories, live groups and stored
+/// forces, and its (cleared) deferred list.
 pub(crate) struct PairPart<'a> {
     pub pairs: &'a [[u32; 2]],
     pub history: &'a mut [PackedHistory],
+    pub live: &'a mut [u8],
     pub pair_force: &'a mut [DVec2],
     pub deferred: &'a mut Vec<Deferred>,
 }
@@ -199,15 +207,22 @@ pub(crate) fn split_pairs<'a>(
 ) -> impl Iterator<Item = PairPart<'a>> {
     let (mut hist, mut pf) = (arrays.history, arrays.force);
     let (pairs, starts) = (arrays.pairs, arrays.block_start);
+    let (mut live, mut live_at) = (arrays.live, 0);
     deferred.iter_mut().enumerate().map(move |(b, list)| {
         let (lo, hi) = (starts[b], starts[b + 1]);
         let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(hi - lo);
         let (f, f_rest) = std::mem::take(&mut pf).split_at_mut(hi - lo);
         (hist, pf) = (h_rest, f_rest);
+        // Block b's groups start at lo / 8 + b (`PairList::group_start`).
+        let rest = std::mem::take(&mut live);
+        let (_, rest) = rest.split_at_mut(lo / 8 + b - live_at);
+        let (l, l_rest) = rest.split_at_mut((hi - lo).div_ceil(8));
+        (live, live_at) = (l_rest, lo / 8 + b + (hi - lo).div_ceil(8));
         list.clear();
         PairPart {
             pairs: &pairs[lo..hi],
             history: h,
+            live: l,
             pair_force: f,
             deferred: list,
         }
@@ -243,6 +258,9 @@ pub(crate) struct Block<'a> {
     pub first: usize,
     pub pairs: &'a [[u32; 2]],
     pub history: &'a mut [PackedHistory],
+    /// Per group of eight pairs, 0 where all its histories are zero
+    /// ([`crate::neighbours::PairList::live`]).
+    pub live: &'a mut [u8],
     pub pair_force: &'a mut [DVec2],
     pub force: &'a mut [DVec2],
     pub torque: &'a mut [f64],
@@ -363,6 +381,7 @@ impl Block<'_> {
         let split = self.pairs.len() / 8 * 8;
         let (pairs, pairs_rest) = self.pairs.split_at(split);
         let (history, history_rest) = self.history.split_at_mut(split);
+        let (live, live_rest) = self.live.split_at_mut(split / 8);
         let (pair_force, pair_force_rest) = self.pair_force.split_at_mut(split);
         let force = &mut *self.force;
         let torque = if T::ACTIVE {
@@ -401,10 +420,11 @@ impl Block<'_> {
         let all_pairs = pairs;
         let prefetch = n >= PREFETCH_FROM;
         let fp = force.as_ptr() as *const f64;
-        for (c, ((pairs, h), pf)) in pairs
+        for (c, (((pairs, h), pf), live)) in pairs
             .chunks_exact(8)
             .zip(history.chunks_exact_mut(8))
             .zip(pair_force.chunks_exact_mut(8))
+            .zip(live.iter_mut())
             .enumerate()
         {
             // Beyond the caches the j side's state arrives late: fetch it 64 pairs ahead.
@@ -447,6 +467,24 @@ impl Block<'_> {
             let dist2 = dx * dx + dy * dy;
             let touch = dist2.lt(reach * reach);
             flagged |= dist2.is_nan().any();
+            let hp = h.as_mut_ptr() as *mut f64;
+            // Where no pair of the group touches (most of a block's second run, see
+            // `neighbours`), there is nothing to add: only histories to clear, if it has any.
+            let live_before = history_kept && *live != 0;
+            if !touch.any() {
+                if live_before {
+                    // SAFETY: the chunk holds eight 16-byte histories, 16 f64.
+                    unsafe {
+                        _mm512_storeu_pd(hp, _mm512_setzero_pd());
+                        _mm512_storeu_pd(hp.add(8), _mm512_setzero_pd());
+                    }
+                    *live = 0;
+                }
+                if KEEP {
+                    pf.fill(DVec2::ZERO);
+                }
+                continue;
+            }
             let dist = dist2.sqrt();
             let inv = 1.0 / dist.max(dist.splat(f64::MIN_POSITIVE));
             let (nx, ny) = (dx * inv, dy * inv);
@@ -472,10 +510,10 @@ impl Block<'_> {
             };
             let (vrx, vry) = (vxi - vxj, vyi - vyj);
             let vn = -(vrx * nx + vry * ny);
-            let hp = h.as_mut_ptr() as *mut f64;
-            // SAFETY: the chunk holds eight 16-byte histories, 16 f64.
+            // SAFETY: the chunk holds eight 16-byte histories, 16 f64. A group that is not live
+            // has only zero histories: they are not read.
             let (signed, mut xi_t) = unsafe {
-                if history_kept {
+                if live_before {
                     let (a, b) = (_mm512_loadu_pd(hp), _mm512_loadu_pd(hp.add(8)));
                     (
                         _mm512_permutex2var_pd(a, even, b),
@@ -520,6 +558,7 @@ impl Block<'_> {
                     _mm512_storeu_pd(hp, _mm512_permutex2var_pd(dm, low, xs));
                     _mm512_storeu_pd(hp.add(8), _mm512_permutex2var_pd(dm, high, xs));
                 }
+                *live = 1;
             }
             let (fx, fy, ti, tj) = (fx.to_array(), fy.to_array(), ti.to_array(), tj.to_array());
             // SAFETY: a 512-bit vector is 64 bytes, eight u64 — any bits are valid.
@@ -552,6 +591,7 @@ impl Block<'_> {
             first,
             pairs: pairs_rest,
             history: history_rest,
+            live: live_rest,
             pair_force: pair_force_rest,
             force,
             torque,
@@ -575,11 +615,13 @@ impl Block<'_> {
             self.torque
         };
         let mut flagged = false;
-        for ((&[i, j], h), pf) in self
+        let live = self.live;
+        for (k, ((&[i, j], h), pf)) in self
             .pairs
             .iter()
             .zip(self.history.iter_mut())
             .zip(self.pair_force.iter_mut())
+            .enumerate()
         {
             let (i, j) = (i as usize, j as usize);
             // Indices into the state arrays (a pair below `base` wraps and fails the check).
@@ -632,6 +674,8 @@ impl Block<'_> {
             );
             if N::HISTORY || T::ACTIVE {
                 *h = PackedHistory::pack(history);
+                // The group may hold history now (the vector loop reads it then).
+                live[k / 8] = 1;
             }
             if KEEP {
                 *pf = c.force;

@@ -5,16 +5,31 @@
 //! to matter), so between rebuilds no pair can come into contact unseen. Contact history lives in
 //! flat arrays beside the pair list (not in a hash map) and is carried over by a merge of the two
 //! sorted lists at each rebuild.
+//!
+//! # Contacts first
+//! Some candidates do not touch: 18 % of them in the jammed packing of `dem bench` (2.3
+//! candidates and 1.9 contacts per disk), more in looser or faster flows and with a larger skin.
+//! Each block's pairs are therefore stored in two runs, each sorted: those touching at the build
+//! first, then the others. The pair loop takes pairs eight at a time, and a group of eight that
+//! touches nowhere and has no history to clear costs it only the distance test: no history read
+//! or written, no law evaluated ([`PairList::live`] says which groups may hold history). Mixed
+//! groups all but vanish, and the loop's touching branch predicts better. Which pairs touch
+//! changes little between two builds, so most of the second run stays quiet. The order is a
+//! function of the state at the build, so it is the same for any thread count; it changes the
+//! order of additions against a plain sorted list (rounding, not physics).
 
 use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::contact::{ContactHistory, PackedHistory};
 
-/// Candidate pairs `(i, j)` with `i < j`, sorted, and the per-pair state kept between steps.
+/// Candidate pairs `(i, j)` with `i < j`, block by block, and the per-pair state kept between
+/// steps.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairList {
-    /// Pair index → (i, j), i < j, sorted lexicographically.
+    /// Pair index → (i, j), i < j. Block by block (block b's pairs have i in b); within a block
+    /// the pairs touching at the last build first, then the others, each run sorted
+    /// lexicographically (module doc). Any order within a block is valid input.
     pub pairs: Vec<[u32; 2]>,
     /// Pair index → contact history (all zero while the pair does not touch).
     pub history: Vec<PackedHistory>,
@@ -32,6 +47,13 @@ pub struct PairList {
     /// none leaves it). Derived from `pairs` (not written to restart files).
     #[serde(skip)]
     pub block_reach: Vec<usize>,
+    /// One byte per group of eight pairs of a block (block b's groups start at
+    /// [`PairList::group_start`]`(b)`): 0 only if every history in the group is zero, so the
+    /// pair loop may take them as zero without reading them; 1 where the group may hold history.
+    /// The pair loop keeps it so; anything else that writes histories only ever clears them.
+    /// Derived (not written to restart files).
+    #[serde(skip)]
+    pub live: Vec<u8>,
 }
 
 impl PairList {
@@ -44,14 +66,73 @@ impl PairList {
         self.pairs.is_empty()
     }
 
-    /// Replaces the pair list by `new_pairs` (sorted) for `n` particles, keeping the history
-    /// and last force of pairs present in both.
-    pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, n: usize) {
-        let from = carried(&self.pairs, &new_pairs);
+    /// Replaces the pair list by `new_pairs` (sorted) for the particles at `pos` with radii
+    /// `radius`, keeping the history and last force of pairs present in both, and puts each
+    /// block's touching pairs first (module doc).
+    pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, pos: &[DVec2], radius: &[f64]) {
+        // The old list sorted (its blocks' runs merged), to find the pairs present in both.
+        let old_order = self.sorted_order();
+        let old_sorted: Vec<[u32; 2]> = old_order.iter().map(|&k| self.pairs[k as usize]).collect();
+        let from_sorted = carried(&old_sorted, &new_pairs);
+        // The new order: per block, touching pairs first (a stable partition of sorted pairs).
+        let block = crate::forces::BLOCK as u32;
+        let touching = |&[i, j]: &[u32; 2]| {
+            let (i, j) = (i as usize, j as usize);
+            let reach = radius[i] + radius[j];
+            (pos[i] - pos[j]).length_squared() < reach * reach
+        };
+        let mut order: Vec<u32> = Vec::with_capacity(new_pairs.len());
+        let mut apart: Vec<u32> = Vec::new();
+        let mut k = 0;
+        while k < new_pairs.len() {
+            let b = new_pairs[k][0] / block;
+            let end = k + new_pairs[k..].partition_point(|p| p[0] / block == b);
+            apart.clear();
+            for (m, pair) in new_pairs[k..end].iter().enumerate() {
+                let m = (k + m) as u32;
+                if touching(pair) {
+                    order.push(m);
+                } else {
+                    apart.push(m);
+                }
+            }
+            order.extend_from_slice(&apart);
+            k = end;
+        }
+        let from: Vec<u32> = order
+            .iter()
+            .map(|&m| match from_sorted[m as usize] {
+                u32::MAX => u32::MAX,
+                a => old_order[a as usize],
+            })
+            .collect();
         self.history = take(&from, &self.history);
         self.force = take(&from, &self.force);
-        self.pairs = new_pairs;
-        self.index_blocks(n);
+        self.pairs = order.iter().map(|&m| new_pairs[m as usize]).collect();
+        self.index_blocks(pos.len());
+    }
+
+    /// The pair indices in lexicographic order of their pairs. Pairs are grouped by block, so
+    /// each block is sorted on its own (a stable sort, which merges the block's two runs in one
+    /// pass).
+    fn sorted_order(&self) -> Vec<u32> {
+        let mut order: Vec<u32> = (0..self.pairs.len() as u32).collect();
+        let block = crate::forces::BLOCK as u32;
+        let mut rest = &mut order[..];
+        while let Some(&first) = rest.first() {
+            let b = self.pairs[first as usize][0] / block;
+            let len = rest.partition_point(|&k| self.pairs[k as usize][0] / block == b);
+            let (own, next) = rest.split_at_mut(len);
+            own.sort_by_key(|&k| self.pairs[k as usize]);
+            rest = next;
+        }
+        order
+    }
+
+    /// Where block b's groups of eight pairs start in [`PairList::live`]: its pairs start at
+    /// `block_start[b]`, and every block before it adds at most one partial group.
+    pub fn group_start(&self, b: usize) -> usize {
+        self.block_start[b] / 8 + b
     }
 
     /// Makes the derived parts consistent with `pairs` (after reading a restart file written
@@ -82,6 +163,15 @@ impl PairList {
                     .min(blocks - 1)
             })
             .collect();
+        // A group is live where some history in it is not zero.
+        self.live = vec![0; self.group_start(blocks)];
+        for b in 0..blocks {
+            let own = &self.history[self.block_start[b]..self.block_start[b + 1]];
+            let g0 = self.group_start(b);
+            for (g, group) in own.chunks(8).enumerate() {
+                self.live[g0 + g] = group.iter().any(|h| !h.is_zero()) as u8;
+            }
+        }
     }
 
     /// The fraction of pairs whose j lies in a later block than their i (their force on j is

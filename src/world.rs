@@ -334,6 +334,7 @@ impl World {
             history: &mut self.pairs.history,
             force: &mut self.pairs.force,
             block_start: &self.pairs.block_start,
+            live: &mut self.pairs.live,
         };
         let (p, reach, scratch) = (
             &mut self.particles,
@@ -489,7 +490,7 @@ impl World {
         let p = &self.particles;
         let skin = self.settings.skin;
         let new_pairs = neighbours::candidate_pairs(&p.pos, &p.radius, skin);
-        self.pairs.replace(new_pairs, p.len());
+        self.pairs.replace(new_pairs, &p.pos, &p.radius);
         for w in &mut self.walls {
             let candidates: Vec<u32> = (0..p.len() as u32)
                 .filter(|&i| w.distance(p.pos[i as usize]) < p.radius[i as usize] + skin)
@@ -612,6 +613,7 @@ impl World {
             history: &mut self.pairs.history,
             force: &mut self.pairs.force,
             block_start: &self.pairs.block_start,
+            live: &mut self.pairs.live,
         };
         let scratch = &mut self.scratch;
         dispatch_law!(law, |n, t| forces::pair_forces(

@@ -170,6 +170,7 @@ fn every_encoding_of_the_pair_loop_gives_bit_identical_results() {
             },
         ),
     ];
+    let _only_this = crate::support::pair_loop_lock();
     Encoding::limit(Encoding::Avx512);
     let best = Encoding::current();
     if best == Encoding::Baseline {

@@ -7,6 +7,16 @@ use dem::walls::Wall;
 use dem::world::{Settings, World};
 use dem::DVec2;
 
+/// Held by the tests that depend on which machine code runs the pair loop: the one that caps it
+/// ([`dem::forces::Encoding::limit`] is process-wide) and those that check what only the best
+/// loop does, which must not run while it is capped.
+pub static PAIR_LOOP: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The lock of [`PAIR_LOOP`] (a test that failed while holding it does not poison the others).
+pub fn pair_loop_lock() -> std::sync::MutexGuard<'static, ()> {
+    PAIR_LOOP.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 pub fn linear(k: f64, gamma: f64) -> ContactLaw {
     ContactLaw {
         normal: NormalModel::Linear(LinearNormal { k, gamma }),

@@ -129,6 +129,12 @@ impl PackedHistory {
         }
     }
 
+    /// True for the history of a pair that does not touch (all bits zero, as `default()`).
+    #[inline(always)]
+    pub fn is_zero(self) -> bool {
+        self.delta_max_sliding.to_bits() | self.xi.to_bits() == 0
+    }
+
     /// The plain form.
     #[inline(always)]
     pub fn unpack(self) -> ContactHistory {
