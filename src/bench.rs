@@ -122,7 +122,7 @@ pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
 }
 
 fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
-    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v5.csv"));
+    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v6.csv"));
     if let Some(found) = read_cache(&cache) {
         return found;
     }
@@ -142,18 +142,22 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         );
     }
     // Frictionless, cohesionless compression at p = 100 N/m (area fraction ≈ 0.85, as the
-    // paper's preparation).
+    // paper's preparation), in the biaxial preparation's two stages: the walls driven in at
+    // 2 m/s to area fraction 0.75, then held at p with a damping that caps their closing speed
+    // at 0.1 m/s. (Walls left to the pressure from the start, with a light damping, reached
+    // 1.2 m/s and crashed into the packing beyond the overlap limit for some tile sizes.)
+    let (pressure, closing_speed) = (100.0, 0.1);
     let law = ContactLaw {
         normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 0.0, 0.1, None)),
         friction: None,
     };
     let mut world = World::new(p, box_walls(DVec2::splat(side), law), law, settings());
     let compression = prepare::Compression {
-        pressure: 100.0,
+        pressure,
         wall_mass: 1e-3,
-        wall_damping: 5.0,
-        fast_speed: 0.0,
-        switch_fraction: 0.0,
+        wall_damping: pressure * side / closing_speed,
+        fast_speed: 2.0,
+        switch_fraction: 0.75,
         kinetic_ratio: 1e-2,
         stress_tolerance: 0.02,
         check_every: 2_000,
