@@ -115,12 +115,18 @@ fn finish<'a, 'b: 'a>(
 
 type Curves = Vec<(String, Vec<(f64, f64)>)>;
 
+/// Named curves, each with whether it is drawn dashed.
+type StyledCurves = Vec<StyledCurve>;
+
+/// A named curve and whether it is drawn dashed.
+type StyledCurve = (String, Vec<(f64, f64)>, bool);
+
 fn line_chart(
     path: &Path,
     title: &str,
     x_desc: &str,
     y_desc: &str,
-    curves: &[(String, Vec<(f64, f64)>, bool)],
+    curves: &[StyledCurve],
 ) -> anyhow::Result<()> {
     let root = canvas(path)?;
     let xr = range(curves.iter().flat_map(|c| c.1.iter().map(|p| p.0)), 0.02);
@@ -144,7 +150,7 @@ fn line_chart(
 /// Writes `stress_strain.png`, `volume_strain.png`, `mohr.png` and (with several kc)
 /// `cohesion.png` into `out`.
 pub fn sweep_plots(sweep: &Sweep, out: &Path, fits: &Fits) -> anyhow::Result<()> {
-    let mut stress: Vec<(String, Vec<(f64, f64)>, bool)> = Vec::new();
+    let mut stress: StyledCurves = Vec::new();
     let mut volume: Curves = Vec::new();
     for r in &sweep.spec.runs {
         let c = read_columns(
@@ -179,8 +185,7 @@ pub fn sweep_plots(sweep: &Sweep, out: &Path, fits: &Fits) -> anyhow::Result<()>
         "stress (N/m)",
         &stress,
     )?;
-    let volume: Vec<(String, Vec<(f64, f64)>, bool)> =
-        volume.into_iter().map(|(n, p)| (n, p, false)).collect();
+    let volume: StyledCurves = volume.into_iter().map(|(n, p)| (n, p, false)).collect();
     line_chart(
         &out.join("volume_strain.png"),
         &format!("{title}: volumetric strain"),

@@ -285,10 +285,11 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
             let k2 = sweep
                 .scenarios
                 .iter()
-                .find_map(|s| match s.law.normal {
-                    NormalModel::Luding(l) => Some(l.k2),
-                    NormalModel::Linear(l) => Some(l.k),
+                .map(|s| match s.law.normal {
+                    NormalModel::Luding(l) => l.k2,
+                    NormalModel::Linear(l) => l.k,
                 })
+                .next()
                 .unwrap_or(1.0);
             groups.push(Group {
                 mu,

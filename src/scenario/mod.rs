@@ -577,7 +577,7 @@ impl Ctx {
                     return Err(self.err("particles.generate.radius", format!("radius = [{r0}, {r1}] is not [min, max]"), "write the smaller radius first"));
                 }
                 let [x0, y0, x1, y1] = g.region;
-                if !(x1 > x0 && y1 > y0) || !g.region.iter().all(|v| v.is_finite()) {
+                if !(x1 > x0 && y1 > y0 && g.region.iter().all(|v| v.is_finite())) {
                     return Err(self.err("particles.generate.region", format!("region {:?} is not [xmin, ymin, xmax, ymax] with xmax > xmin, ymax > ymin", g.region), "give the region as [xmin, ymin, xmax, ymax] in metres"));
                 }
                 let speed = self.non_negative("particles.generate.speed", g.speed, "the speed in m/s")?;
