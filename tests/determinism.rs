@@ -203,3 +203,40 @@ fn every_encoding_of_the_pair_loop_gives_bit_identical_results() {
         }
     }
 }
+
+#[test]
+fn a_world_of_many_blocks_without_walls_or_gravity_keeps_its_momentum() {
+    // Pairs between blocks leave their j's share for the deferred pass after the parallel
+    // loop (or the sweep): a share lost or added twice would show as a change of the total
+    // momentum, which only rounding may change here (checked: dropping one share per source
+    // block and target changes it by 5 % of Σ m|v|).
+    // A jammed packing of six blocks set free: it expands and its disks collide.
+    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction);
+    w.walls.clear();
+    w.settings.gravity = DVec2::ZERO;
+    let mut rng = Rng::new(8);
+    for v in &mut w.particles.vel {
+        *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.1;
+    }
+    w.rebuild_neighbours();
+    let cross = w.pairs.cross_block_fraction() * w.pairs.len() as f64;
+    assert!(cross > 500.0, "pairs between blocks ({cross})");
+    let momentum = |w: &World| {
+        let p = &w.particles;
+        let total: DVec2 = p.vel.iter().zip(&p.mass).map(|(v, m)| *v * *m).sum();
+        let scale: f64 = p.vel.iter().zip(&p.mass).map(|(v, m)| v.length() * m).sum();
+        (total, scale)
+    };
+    // The stored forces still hold the walls' pushes: one step replaces them.
+    w.step().unwrap();
+    let (before, scale) = momentum(&w);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| w.run(1500)).unwrap();
+    assert!(w.contact_count() > 100, "the disks collide");
+    let (after, _) = momentum(&w);
+    let drift = (after - before).length() / scale;
+    assert!(drift < 1e-13, "momentum changed by {drift:e} of Σ m|v|");
+}
