@@ -122,7 +122,7 @@ pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
 }
 
 fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
-    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v6.csv"));
+    let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v7.csv"));
     if let Some(found) = read_cache(&cache) {
         return found;
     }
@@ -142,11 +142,12 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         );
     }
     // Frictionless, cohesionless compression at p = 100 N/m (area fraction ≈ 0.85, as the
-    // paper's preparation), in the biaxial preparation's two stages: the walls driven in at
-    // 2 m/s to area fraction 0.75, then held at p with a damping that caps their closing speed
-    // at 0.1 m/s. (Walls left to the pressure from the start, with a light damping, reached
-    // 1.2 m/s and crashed into the packing beyond the overlap limit for some tile sizes.)
-    let (pressure, closing_speed) = (100.0, 0.1);
+    // paper's preparation): the right and top walls held at p from the start, with a damping
+    // that caps their closing speed at 0.5 m/s. Walls at p push with at most p·L whatever is in
+    // front of them; driven walls (2 m/s, as the biaxial preparation of 1950 disks) pushed the
+    // disks of larger tiles ahead of them to 5 m/s, and a light damping (terminal speed 2 m/s)
+    // let the walls crash in at 1.2 m/s: both beyond the overlap limit for some tile sizes.
+    let (pressure, closing_speed) = (100.0, 0.5);
     let law = ContactLaw {
         normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 0.0, 0.1, None)),
         friction: None,
@@ -156,8 +157,8 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         pressure,
         wall_mass: 1e-3,
         wall_damping: pressure * side / closing_speed,
-        fast_speed: 2.0,
-        switch_fraction: 0.75,
+        fast_speed: 0.0,
+        switch_fraction: 0.0,
         kinetic_ratio: 1e-2,
         stress_tolerance: 0.02,
         check_every: 2_000,
