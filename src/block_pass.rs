@@ -20,8 +20,8 @@
 //! same deferred pass ([`crate::forces`]) — so the results are bit-identical to them and to any
 //! thread count. What the sweep cannot do is rebuild the neighbour list between the drift and
 //! the forces: [`crate::world::World`] uses it only on steps where a bound on the drift proves
-//! that no rebuild is due, and only on several threads over several blocks, where it measured
-//! faster (two threads −5 to −12 % at 5·10⁴–10⁶ disks; one thread the same or slower).
+//! that no rebuild is due, and only over several blocks (two threads −5 to −15 % at 5·10⁴–10⁶
+//! disks; one thread about −5 %).
 
 use std::sync::atomic::{AtomicIsize, AtomicU64, Ordering};
 use std::sync::Mutex;

@@ -299,12 +299,13 @@ impl World {
         checked
     }
 
-    /// True when this world's steps may sweep: on several threads over several blocks, where
-    /// the sweep pays (one barrier and one pass of memory traffic less: −5 to −12 % at
-    /// 5·10⁴–10⁶ disks on two threads); on one thread the separate passes measured as fast or
-    /// faster, and one block is in the cache anyway.
+    /// True when this world's steps may sweep: over several blocks, where the sweep pays (one
+    /// pass of memory traffic less, and on several threads one barrier less: −5 to −15 % at
+    /// 5·10⁴–10⁶ disks on two threads; on one thread, since each block's touching pairs come
+    /// first, −5 % at 5·10⁴–10⁶ with the two builds side by side and −7 to −16 % at 10⁵ alone).
+    /// One block is in the cache anyway.
     fn sweeps(&self) -> bool {
-        self.particles.len() > forces::BLOCK && rayon::current_num_threads() > 1
+        self.particles.len() > forces::BLOCK
     }
 
     /// True when this step's drift cannot make the neighbour list stale, so stages 1, 2 and 4a

@@ -76,9 +76,10 @@ fn one_and_two_threads_give_bit_identical_results() {
         a.contact_count()
     );
     assert!(a.neighbour_builds > 1, "the neighbour list was rebuilt");
-    // One thread runs the stages as separate passes, two sweep them block by block.
+    // Both sweep kick, drift and pair forces block by block on most steps (the sweep against
+    // the separate passes: the next test).
     assert!(
-        a.swept_steps == 0 && b.swept_steps > 1000,
+        a.swept_steps > 1000 && b.swept_steps == a.swept_steps,
         "one thread swept {} steps, two {} of 1500",
         a.swept_steps,
         b.swept_steps
