@@ -68,65 +68,36 @@ impl PairList {
 
     /// Replaces the pair list by `new_pairs` (sorted) for the particles at `pos` with radii
     /// `radius`, keeping the history and last force of pairs present in both, and puts each
-    /// block's touching pairs first (module doc).
+    /// block's touching pairs first (module doc). Block by block (a pair stays in the block of
+    /// its i), in parallel: the same result for any number of threads.
     pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, pos: &[DVec2], radius: &[f64]) {
-        // The old list sorted (its blocks' runs merged), to find the pairs present in both.
-        let old_order = self.sorted_order();
-        let old_sorted: Vec<[u32; 2]> = old_order.iter().map(|&k| self.pairs[k as usize]).collect();
-        let from_sorted = carried(&old_sorted, &new_pairs);
-        // The new order: per block, touching pairs first (a stable partition of sorted pairs).
-        let block = crate::forces::BLOCK as u32;
-        let touching = |&[i, j]: &[u32; 2]| {
-            let (i, j) = (i as usize, j as usize);
-            let reach = radius[i] + radius[j];
-            (pos[i] - pos[j]).length_squared() < reach * reach
+        let blocks = pos.len().div_ceil(crate::forces::BLOCK).max(1);
+        let (old, new) = (
+            block_ranges(&self.pairs, blocks),
+            block_ranges(&new_pairs, blocks),
+        );
+        let one_block = |b: usize| {
+            let (o, k) = (old[b]..old[b + 1], new[b]..new[b + 1]);
+            carry_block(
+                (
+                    &self.pairs[o.clone()],
+                    &self.history[o.clone()],
+                    &self.force[o],
+                ),
+                &new_pairs[k],
+                pos,
+                radius,
+            )
         };
-        let mut order: Vec<u32> = Vec::with_capacity(new_pairs.len());
-        let mut apart: Vec<u32> = Vec::new();
-        let mut k = 0;
-        while k < new_pairs.len() {
-            let b = new_pairs[k][0] / block;
-            let end = k + new_pairs[k..].partition_point(|p| p[0] / block == b);
-            apart.clear();
-            for (m, pair) in new_pairs[k..end].iter().enumerate() {
-                let m = (k + m) as u32;
-                if touching(pair) {
-                    order.push(m);
-                } else {
-                    apart.push(m);
-                }
-            }
-            order.extend_from_slice(&apart);
-            k = end;
-        }
-        let from: Vec<u32> = order
-            .iter()
-            .map(|&m| match from_sorted[m as usize] {
-                u32::MAX => u32::MAX,
-                a => old_order[a as usize],
-            })
-            .collect();
-        self.history = take(&from, &self.history);
-        self.force = take(&from, &self.force);
-        self.pairs = order.iter().map(|&m| new_pairs[m as usize]).collect();
+        let parts: Vec<_> = if rayon::current_num_threads() == 1 {
+            (0..blocks).map(one_block).collect()
+        } else {
+            (0..blocks).into_par_iter().map(one_block).collect()
+        };
+        self.pairs = parts.iter().flat_map(|p| p.0.iter().copied()).collect();
+        self.history = parts.iter().flat_map(|p| p.1.iter().copied()).collect();
+        self.force = parts.iter().flat_map(|p| p.2.iter().copied()).collect();
         self.index_blocks(pos.len());
-    }
-
-    /// The pair indices in lexicographic order of their pairs. Pairs are grouped by block, so
-    /// each block is sorted on its own (a stable sort, which merges the block's two runs in one
-    /// pass).
-    fn sorted_order(&self) -> Vec<u32> {
-        let mut order: Vec<u32> = (0..self.pairs.len() as u32).collect();
-        let block = crate::forces::BLOCK as u32;
-        let mut rest = &mut order[..];
-        while let Some(&first) = rest.first() {
-            let b = self.pairs[first as usize][0] / block;
-            let len = rest.partition_point(|&k| self.pairs[k as usize][0] / block == b);
-            let (own, next) = rest.split_at_mut(len);
-            own.sort_by_key(|&k| self.pairs[k as usize]);
-            rest = next;
-        }
-        order
     }
 
     /// Where block b's groups of eight pairs start in [`PairList::live`]: its pairs start at
@@ -182,6 +153,64 @@ impl PairList {
         let cross = self.pairs.iter().filter(|p| p[0] / b != p[1] / b).count();
         cross as f64 / self.pairs.len().max(1) as f64
     }
+}
+
+/// Where each of `blocks` blocks starts in `pairs` (grouped by the block of their i), and the
+/// end: `blocks + 1` entries.
+fn block_ranges(pairs: &[[u32; 2]], blocks: usize) -> Vec<usize> {
+    let block = crate::forces::BLOCK;
+    let mut starts: Vec<usize> = (0..blocks)
+        .map(|b| pairs.partition_point(|p| (p[0] as usize) < b * block))
+        .collect();
+    starts.push(pairs.len());
+    starts
+}
+
+/// One block of [`PairList::replace`]: the block's new pairs (sorted) with the history and last
+/// force of those the old block (`pairs`, `history`, `force`, in any order) had, touching pairs
+/// first.
+#[allow(clippy::type_complexity)]
+fn carry_block(
+    (pairs, history, force): (&[[u32; 2]], &[PackedHistory], &[DVec2]),
+    new_pairs: &[[u32; 2]],
+    pos: &[DVec2],
+    radius: &[f64],
+) -> (Vec<[u32; 2]>, Vec<PackedHistory>, Vec<DVec2>) {
+    // The old pairs sorted (a stable sort, which merges the block's two runs in one pass), to
+    // find the pairs present in both by a merge.
+    let mut old_order: Vec<u32> = (0..pairs.len() as u32).collect();
+    old_order.sort_by_key(|&k| pairs[k as usize]);
+    let old_sorted: Vec<[u32; 2]> = old_order.iter().map(|&k| pairs[k as usize]).collect();
+    let from_sorted = carried(&old_sorted, new_pairs);
+    // The new order: touching pairs first (a stable partition of the sorted pairs).
+    let touching = |&[i, j]: &[u32; 2]| {
+        let (i, j) = (i as usize, j as usize);
+        let reach = radius[i] + radius[j];
+        (pos[i] - pos[j]).length_squared() < reach * reach
+    };
+    let (near, apart): (Vec<u32>, Vec<u32>) =
+        (0..new_pairs.len() as u32).partition(|&m| touching(&new_pairs[m as usize]));
+    let order = near.into_iter().chain(apart);
+    let (mut p, mut h, mut f) = (
+        Vec::with_capacity(new_pairs.len()),
+        Vec::with_capacity(new_pairs.len()),
+        Vec::with_capacity(new_pairs.len()),
+    );
+    for m in order {
+        p.push(new_pairs[m as usize]);
+        match from_sorted[m as usize] {
+            u32::MAX => {
+                h.push(PackedHistory::default());
+                f.push(DVec2::ZERO);
+            }
+            a => {
+                let k = old_order[a as usize] as usize;
+                h.push(history[k]);
+                f.push(force[k]);
+            }
+        }
+    }
+    (p, h, f)
 }
 
 /// For each key of `new` (sorted), its index in `old` (sorted) or `u32::MAX` where it is new:
