@@ -213,11 +213,10 @@ pub(crate) fn split_pairs<'a>(
         let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(hi - lo);
         let (f, f_rest) = std::mem::take(&mut pf).split_at_mut(hi - lo);
         (hist, pf) = (h_rest, f_rest);
-        // Block b's groups start at lo / 8 + b (`PairList::group_start`).
-        let rest = std::mem::take(&mut live);
-        let (_, rest) = rest.split_at_mut(lo / 8 + b - live_at);
-        let (l, l_rest) = rest.split_at_mut((hi - lo).div_ceil(8));
-        (live, live_at) = (l_rest, lo / 8 + b + (hi - lo).div_ceil(8));
+        let (g0, groups) = (crate::neighbours::group_start(lo, b), (hi - lo).div_ceil(8));
+        let (_, rest) = std::mem::take(&mut live).split_at_mut(g0 - live_at);
+        let (l, l_rest) = rest.split_at_mut(groups);
+        (live, live_at) = (l_rest, g0 + groups);
         list.clear();
         PairPart {
             pairs: &pairs[lo..hi],

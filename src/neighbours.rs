@@ -100,10 +100,21 @@ impl PairList {
         self.index_blocks(pos.len());
     }
 
-    /// Where block b's groups of eight pairs start in [`PairList::live`]: its pairs start at
-    /// `block_start[b]`, and every block before it adds at most one partial group.
+    /// Where block b's groups of eight pairs start in [`PairList::live`] ([`group_start`]).
     pub fn group_start(&self, b: usize) -> usize {
-        self.block_start[b] / 8 + b
+        group_start(self.block_start[b], b)
+    }
+
+    /// The pair arrays the pair loop and the sweep take, and [`PairList::block_reach`].
+    pub fn arrays(&mut self) -> (crate::forces::PairArrays<'_>, &[usize]) {
+        let arrays = crate::forces::PairArrays {
+            pairs: &self.pairs,
+            history: &mut self.history,
+            force: &mut self.force,
+            block_start: &self.block_start,
+            live: &mut self.live,
+        };
+        (arrays, &self.block_reach)
     }
 
     /// Makes the derived parts consistent with `pairs` (after reading a restart file written
@@ -117,13 +128,7 @@ impl PairList {
 
     fn index_blocks(&mut self, n: usize) {
         let blocks = n.div_ceil(crate::forces::BLOCK).max(1);
-        self.block_start = (0..=blocks)
-            .map(|b| {
-                let first = (b * crate::forces::BLOCK) as u32;
-                self.pairs.partition_point(|p| p[0] < first)
-            })
-            .collect();
-        *self.block_start.last_mut().expect("at least one block") = self.pairs.len();
+        self.block_start = block_ranges(&self.pairs, blocks);
         let block = crate::forces::BLOCK;
         self.block_reach = (0..blocks)
             .map(|b| {
@@ -153,6 +158,12 @@ impl PairList {
         let cross = self.pairs.iter().filter(|p| p[0] / b != p[1] / b).count();
         cross as f64 / self.pairs.len().max(1) as f64
     }
+}
+
+/// Where the groups of eight pairs of block `b`, whose pairs start at `pair_start`, start in
+/// [`PairList::live`]: every block before it adds at most one partial group.
+pub fn group_start(pair_start: usize, b: usize) -> usize {
+    pair_start / 8 + b
 }
 
 /// Where each of `blocks` blocks starts in `pairs` (grouped by the block of their i), and the

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use crate::contact::{self, ContactLaw};
 use crate::diagnostics::{Diagnosis, Failure};
 use crate::dispatch_law;
-use crate::forces::{self, PairArrays, PairState};
+use crate::forces::{self, PairState};
 use crate::integrate;
 use crate::neighbours::{self, PairList};
 use crate::particles::Particles;
@@ -330,18 +330,8 @@ impl World {
     ) -> crate::block_pass::SweepOutcome {
         let overlap = self.overlap_limits();
         let law = self.law;
-        let arrays = PairArrays {
-            pairs: &self.pairs.pairs,
-            history: &mut self.pairs.history,
-            force: &mut self.pairs.force,
-            block_start: &self.pairs.block_start,
-            live: &mut self.pairs.live,
-        };
-        let (p, reach, scratch) = (
-            &mut self.particles,
-            &self.pairs.block_reach[..],
-            &mut self.scratch,
-        );
+        let (arrays, reach) = self.pairs.arrays();
+        let (p, scratch) = (&mut self.particles, &mut self.scratch);
         dispatch_law!(law, |n, t| crate::block_pass::sweep(
             crate::block_pass::SweepArgs {
                 normal: n,
@@ -609,13 +599,7 @@ impl World {
             omega: &p.omega,
             radius: &p.radius,
         };
-        let arrays = PairArrays {
-            pairs: &self.pairs.pairs,
-            history: &mut self.pairs.history,
-            force: &mut self.pairs.force,
-            block_start: &self.pairs.block_start,
-            live: &mut self.pairs.live,
-        };
+        let (arrays, _) = self.pairs.arrays();
         let scratch = &mut self.scratch;
         dispatch_law!(law, |n, t| forces::pair_forces(
             n,
