@@ -15,22 +15,30 @@
 //! (the highest block not yet drifted is always being drifted by its claimer, who waits for
 //! nothing before drifting: the sweep cannot deadlock).
 //!
+//! The deferred lists (the shares of pairs whose j is in a later block, [`crate::forces`]) are
+//! added from the last block's down to the first's. A block's list may go in once its own pair
+//! loop is done and every list above it is in: all its targets' blocks have then finished. So
+//! whoever finishes a block adds the lists whose turn has come (one thread at a time; a thread
+//! that finds another adding moves on), while other blocks are still in their pair loops, and
+//! only the lowest blocks' lists are left for after the sweep — on two threads the sequential
+//! pass mostly disappears, on one the targets are still in the cache.
+//!
 //! Each particle goes through the same operations as in the separate passes — the same kicks
 //! and drift ([`crate::integrate`]), the same pair loop with its fixed order of additions and the
-//! same deferred pass ([`crate::forces`]) — so the results are bit-identical to them and to any
-//! thread count. What the sweep cannot do is rebuild the neighbour list between the drift and
+//! same deferred shares in the same order ([`crate::forces`]) — so the results are
+//! bit-identical to them and to any thread count. What the sweep cannot do is rebuild the neighbour list between the drift and
 //! the forces: [`crate::world::World`] uses it only on steps where a bound on the drift proves
 //! that no rebuild is due, and only over several blocks (two threads −5 to −15 % at 5·10⁴–10⁶
 //! disks; one thread about −5 %).
 
 use std::sync::atomic::{AtomicIsize, AtomicU64, Ordering};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::contact::{NormalLaw, TangentialLaw};
-use crate::forces::{self, Block, Encoding, PairArrays, PairPart, PairState, BLOCK};
+use crate::forces::{self, Block, Deferred, Encoding, PairArrays, PairPart, PairState, BLOCK};
 use crate::integrate::KickArgs;
 use crate::particles::Particles;
 
@@ -185,8 +193,34 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     };
     let (radius, inv_mass, inv_inertia) = (&radius[..], &inv_mass[..], &inv_inertia[..]);
     let encoding = Encoding::current();
-    let block = |b: usize, part: PairPart<'_>| -> SweepOutcome {
+    // 4a'. The deferred lists, from the last block's down (the fixed order of
+    // [`crate::forces`]): each block publishes its list once its own pairs are done, and
+    // whoever finishes a block adds the lists whose turn has come, one adder at a time.
+    let finished: Vec<OnceLock<&[Deferred]>> = (0..blocks).map(|_| OnceLock::new()).collect();
+    let next_list = Mutex::new(blocks as isize - 1);
+    let add_lists = |next: &mut isize| -> f64 {
+        let shared: Shared = shared;
+        let mut max = 0.0f64;
+        while *next >= 0 {
+            let Some(list) = finished[*next as usize].get() else {
+                break;
+            };
+            // SAFETY: a list's j are in blocks above its own, and every list above this one was
+            // added, each after its block had finished (published): those blocks' threads no
+            // longer touch their forces and torques, and the adders take turns (the mutex).
+            max =
+                max.max(unsafe { forces::add_list(list, shared.force, shared.torque, T::ACTIVE) });
+            *next -= 1;
+        }
+        max
+    };
+    let block = |b: usize| -> SweepOutcome {
         let shared: Shared = shared; // the whole struct (Sync), not its fields
+        let part: PairPart<'_> = parts[b]
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take()
+            .expect("every block is claimed once");
         let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
         let m = hi - lo;
         // 1–2. Kick and drift the block's particles, clearing their forces.
@@ -225,6 +259,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         // SAFETY: particles lo..end are in blocks b..=last, all drifted in this sweep (flags
         // acquired above): nobody writes their positions, velocities or spins again before the
         // sweep ends. Forces and torques lo..hi are block b's, written only by this thread.
+        let list: &mut Vec<Deferred> = part.deferred;
         let flagged = unsafe {
             let state = PairState {
                 base: lo,
@@ -245,7 +280,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
                 } else {
                     &mut []
                 },
-                deferred: part.deferred,
+                deferred: &mut *list,
             };
             let (o, dt) = (args.overlap, args.dt);
             let run_args = (args.normal, args.tangential, state, dt, o.0, o.1);
@@ -253,11 +288,19 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         };
         // The block's largest |F| so far, while its forces are in the cache.
         // SAFETY: as above, block b's forces.
-        let f = unsafe { std::slice::from_raw_parts(shared.force.add(lo), m) };
+        let own_max = max_length2(unsafe { std::slice::from_raw_parts(shared.force.add(lo), m) });
+        // Publish the block's list (its forces are not touched by this thread again) and add
+        // the lists that are due, unless another thread is adding them now.
+        let published = finished[b].set(list).is_ok();
+        debug_assert!(published, "every block is finished once");
+        let added = match next_list.try_lock() {
+            Ok(mut next) => add_lists(&mut next),
+            Err(_) => 0.0,
+        };
         SweepOutcome {
             flagged,
             max_speed2,
-            max_force2: max_length2(f),
+            max_force2: own_max.max(added),
         }
     };
     let next = AtomicIsize::new(blocks as isize);
@@ -268,13 +311,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             if b < 0 {
                 return out;
             }
-            let b = b as usize;
-            let part = parts[b]
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .take()
-                .expect("every block is claimed once");
-            out = out.merge(block(b, part));
+            out = out.merge(block(b as usize));
         }
     };
     let threads = rayon::current_num_threads().min(blocks);
@@ -287,8 +324,10 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             .reduce(SweepOutcome::default, SweepOutcome::merge)
     };
     drop(parts);
-    // 4a'. The deferred shares, block by block, in pair order.
-    let deferred_max = forces::add_deferred(scratch, force, torque, T::ACTIVE);
+    // 4a'. The lists still due (the lowest blocks', or all of them when the adder was busy).
+    let mut next = next_list.into_inner().unwrap_or_else(|e| e.into_inner());
+    let deferred_max = add_lists(&mut next);
+    assert!(next < 0, "every block's deferred list was added");
     SweepOutcome {
         max_force2: out.max_force2.max(deferred_max),
         ..out

@@ -6,10 +6,13 @@
 //! block b are those whose i lies in it. One task per block computes its pairs in pair order and
 //! adds each force to i at once, and to j at once when j is in the same block. A pair whose j is
 //! in a later block (a *cross* pair) leaves its share for j in the block's deferred list, and one
-//! sequential pass adds the deferred lists, block by block, after the loop. So every particle's
-//! force is the same sequence of additions — its own block's pairs in pair order, then the
-//! deferred shares in block and pair order — on one thread or many: results are bit-identical
-//! for any thread count. Blocks write disjoint slices of the force arrays, so no locks and no
+//! sequential pass adds the deferred lists after the loop, from the last block's list down to
+//! the first's. So every particle's force is the same sequence of additions — its own block's
+//! pairs in pair order, then the deferred shares by descending source block, each list in pair
+//! order — on one thread or many: results are bit-identical for any thread count. (Descending,
+//! because [`crate::block_pass`] claims blocks from the last down: there a block's list can be
+//! added as soon as its pairs are done and the lists above it are in, while other blocks are
+//! still in their pair loops.) Blocks write disjoint slices of the force arrays, so no locks and no
 //! atomics are needed; the deferred pass costs as many additions as there are cross pairs, a few
 //! per cent once the particles are ordered in space ([`crate::neighbours::spatial_order`]).
 //!
@@ -184,7 +187,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
             .map(run)
             .reduce(|| false, |a, b| a | b)
     };
-    // The deferred shares, block by block, in pair order.
+    // The deferred shares, by descending source block, each list in pair order.
     add_deferred(scratch, force, torque, T::ACTIVE);
     flagged
 }
@@ -228,24 +231,50 @@ pub(crate) fn split_pairs<'a>(
     })
 }
 
-/// Adds the deferred shares of the last pair loop to `force`/`torque`, block by block in pair
-/// order (the fixed order of the module doc). Returns the largest |F|² a share left, N² (NaN
-/// ignored): each target's final force is among them.
+/// Adds the deferred shares of the last pair loop to `force`/`torque`: the lists from the last
+/// block's down to the first's, each in pair order (the fixed order of the module doc). Returns
+/// the largest |F|² a share left, N² (NaN ignored): each target's final force is among them.
 pub(crate) fn add_deferred(
     scratch: &Scratch,
     force: &mut [DVec2],
     torque: &mut [f64],
     frictional: bool,
 ) -> f64 {
+    let (f, t) = (force.as_mut_ptr(), torque.as_mut_ptr());
     let mut max = 0.0f64;
-    for list in &scratch.deferred {
-        for d in list {
-            let f = &mut force[d.j as usize];
-            *f += d.force;
-            max = max.max(f.length_squared());
-            if frictional {
-                torque[d.j as usize] += d.torque;
-            }
+    for list in scratch.deferred.iter().rev() {
+        assert!(
+            list.iter().all(|d| (d.j as usize) < force.len())
+                && (!frictional || torque.len() == force.len()),
+            "every deferred share's j is a particle"
+        );
+        // SAFETY: every j is in bounds (checked above), and `force`/`torque` are borrowed
+        // mutably here, so nothing else touches them.
+        max = max.max(unsafe { add_list(list, f, t, frictional) });
+    }
+    max
+}
+
+/// Adds one deferred list's shares, in pair order, to the forces (and torques when
+/// `frictional`) at `force`/`torque`; returns the largest |F|² a share left, N² (NaN ignored).
+///
+/// # Safety
+/// Every share's j must index the arrays, and no one else may read or write the forces and
+/// torques of those particles meanwhile.
+#[inline]
+pub(crate) unsafe fn add_list(
+    list: &[Deferred],
+    force: *mut DVec2,
+    torque: *mut f64,
+    frictional: bool,
+) -> f64 {
+    let mut max = 0.0f64;
+    for d in list {
+        let f = &mut *force.add(d.j as usize);
+        *f += d.force;
+        max = max.max(f.length_squared());
+        if frictional {
+            *torque.add(d.j as usize) += d.torque;
         }
     }
     max

@@ -241,3 +241,58 @@ fn a_world_of_many_blocks_without_walls_or_gravity_keeps_its_momentum() {
     let drift = (after - before).length() / scale;
     assert!(drift < 1e-13, "momentum changed by {drift:e} of Σ m|v|");
 }
+
+#[test]
+fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
+    // A disk touched by disks of two lower blocks gets both their deferred shares; rounding
+    // makes their order visible, so the sweep (which adds the lists as soon as their turn
+    // comes, while other blocks are still in their pair loops) and the separate passes must
+    // add them in the same fixed order, on one thread or two.
+    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction);
+    let mut rng = Rng::new(5);
+    for v in &mut w.particles.vel {
+        *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;
+    }
+    w.rebuild_neighbours();
+    let block = |k: u32| k as usize / dem::forces::BLOCK;
+    let p = &w.particles;
+    let mut sources: std::collections::BTreeMap<u32, std::collections::BTreeSet<usize>> =
+        Default::default();
+    for &[i, j] in &w.pairs.pairs {
+        let (a, b) = (i as usize, j as usize);
+        let touching = (p.pos[a] - p.pos[b]).length() < p.radius[a] + p.radius[b];
+        if touching && block(i) != block(j) {
+            sources.entry(j).or_default().insert(block(i));
+        }
+    }
+    let several = sources.values().filter(|s| s.len() >= 2).count();
+    assert!(
+        several >= 5,
+        "disks touched from two lower blocks ({several})"
+    );
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    let steps = 400;
+    let run = |threads| {
+        let mut a = w.clone();
+        pool(threads).install(|| a.run(steps)).unwrap();
+        a
+    };
+    let (one, two) = (run(1), run(2));
+    let mut single = w.clone();
+    pool(2)
+        .install(|| (0..steps).try_for_each(|_| single.step()))
+        .unwrap();
+    assert!(
+        one.swept_steps > steps / 2 && single.swept_steps == w.swept_steps,
+        "the runs swept ({} of {steps} steps), single steps did not",
+        one.swept_steps - w.swept_steps
+    );
+    let bits = crate::support::state_bits;
+    assert!(bits(&one) == bits(&two), "1 and 2 threads differ");
+    assert!(bits(&two) == bits(&single), "run and single steps differ");
+}
