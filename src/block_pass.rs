@@ -25,11 +25,11 @@
 //!
 //! Each particle goes through the same operations as in the separate passes — the same kicks
 //! and drift ([`crate::integrate`]), the same pair loop with its fixed order of additions and the
-//! same deferred shares in the same order ([`crate::forces`]) — so the results are
-//! bit-identical to them and to any thread count. What the sweep cannot do is rebuild the neighbour list between the drift and
-//! the forces: [`crate::world::World`] uses it only on steps where a bound on the drift proves
-//! that no rebuild is due, and only over several blocks (two threads −5 to −15 % at 5·10⁴–10⁶
-//! disks; one thread about −5 %).
+//! same deferred shares in the same order ([`crate::forces`]) — so the results are bit-identical
+//! to them and to any thread count. What the sweep cannot do is rebuild the neighbour list
+//! between the drift and the forces: [`crate::world::World`] uses it only on steps where a bound
+//! on the drift proves that no rebuild is due, and only over several blocks (two threads −5 to
+//! −15 % at 5·10⁴–10⁶ disks; one thread about −5 %).
 
 use std::sync::atomic::{AtomicIsize, AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
@@ -205,9 +205,11 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             let Some(list) = finished[*next as usize].get() else {
                 break;
             };
-            // SAFETY: a list's j are in blocks above its own, and every list above this one was
-            // added, each after its block had finished (published): those blocks' threads no
-            // longer touch their forces and torques, and the adders take turns (the mutex).
+            // SAFETY: a list's j were indexed by its block's pair loop (so they are particles:
+            // every array has n entries, asserted above) and lie in blocks above its own; every
+            // list above this one was added, each after its block had finished (published):
+            // those blocks' threads no longer touch their forces and torques, and the adders
+            // take turns (the mutex).
             max =
                 max.max(unsafe { forces::add_list(list, shared.force, shared.torque, T::ACTIVE) });
             *next -= 1;

@@ -151,6 +151,12 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     keep_pair_forces: bool,
 ) -> bool {
     let blocks = arrays.block_start.len() - 1;
+    // The pair loop defers only shares whose j it has indexed in `state`: within the forces
+    // (and torques) the deferred pass below adds to.
+    assert!(
+        state.base + state.pos.len() <= force.len() && (!T::ACTIVE || torque.len() == force.len()),
+        "the pair state and the forces cover the same particles"
+    );
     scratch.deferred.resize_with(blocks, Vec::new);
     // Split every array at the block boundaries: each task gets its own slices.
     let mut tasks = Vec::with_capacity(blocks);
@@ -188,7 +194,12 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
             .reduce(|| false, |a, b| a | b)
     };
     // The deferred shares, by descending source block, each list in pair order.
-    add_deferred(scratch, force, torque, T::ACTIVE);
+    let (f, t) = (force.as_mut_ptr(), torque.as_mut_ptr());
+    for list in scratch.deferred.iter().rev() {
+        // SAFETY: every j was indexed in `state` by the pair loop, so it is within `force` and
+        // `torque` (asserted above), which are borrowed mutably here: nothing else touches them.
+        unsafe { add_list(list, f, t, T::ACTIVE) };
+    }
     flagged
 }
 
@@ -229,30 +240,6 @@ pub(crate) fn split_pairs<'a>(
             deferred: list,
         }
     })
-}
-
-/// Adds the deferred shares of the last pair loop to `force`/`torque`: the lists from the last
-/// block's down to the first's, each in pair order (the fixed order of the module doc). Returns
-/// the largest |F|² a share left, N² (NaN ignored): each target's final force is among them.
-pub(crate) fn add_deferred(
-    scratch: &Scratch,
-    force: &mut [DVec2],
-    torque: &mut [f64],
-    frictional: bool,
-) -> f64 {
-    let (f, t) = (force.as_mut_ptr(), torque.as_mut_ptr());
-    let mut max = 0.0f64;
-    for list in scratch.deferred.iter().rev() {
-        assert!(
-            list.iter().all(|d| (d.j as usize) < force.len())
-                && (!frictional || torque.len() == force.len()),
-            "every deferred share's j is a particle"
-        );
-        // SAFETY: every j is in bounds (checked above), and `force`/`torque` are borrowed
-        // mutably here, so nothing else touches them.
-        max = max.max(unsafe { add_list(list, f, t, frictional) });
-    }
-    max
 }
 
 /// Adds one deferred list's shares, in pair order, to the forces (and torques when
