@@ -21,9 +21,10 @@ const MIN_LEN: usize = 4096;
 /// same pass).
 ///
 /// The particles go in chunks of [`MIN_LEN`] (over the threads when there are several), each
-/// through one loop over plain f64 arrays that the compiler vectorises — with AVX-512 when the
-/// CPU has it and [`crate::forces::Encoding`] allows it, the same operations either way (a
-/// maximum does not depend on the order it is taken in), so the result is too.
+/// through loops over plain f64 arrays — with AVX-512 when the CPU has it and
+/// [`crate::forces::Encoding`] allows it (the translation written out four disks at a time,
+/// −2 to −5 % per particle-step at 1950 and 10⁵ disks, `benches/ab.sh`), the same operations
+/// either way (a maximum does not depend on the order it is taken in), so the result is too.
 pub fn kick_drift(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64 {
     let n = p.len();
     let Particles {
@@ -109,14 +110,103 @@ impl KickArgs<'_> {
     }
 }
 
-/// [`kick_drift_chunk`] compiled for AVX-512.
+/// [`kick_drift_chunk`] for AVX-512: the translation four disks (eight f64) per instruction,
+/// written out ([`kick_translation_avx512`]: the compiler leaves that loop scalar), the
+/// rotation as the compiler vectorises it.
 ///
 /// # Safety
 /// The CPU must support AVX-512 F and DQ.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx2")]
 unsafe fn kick_drift_avx512(args: KickArgs<'_>) -> f64 {
-    kick_drift_chunk(args)
+    let KickArgs {
+        x,
+        v,
+        f,
+        im,
+        w,
+        a,
+        t,
+        ii,
+        dt,
+        kicks,
+    } = args;
+    let n = im.len();
+    let (x, v, f) = (&mut x[..2 * n], &mut v[..2 * n], &mut f[..2 * n]);
+    let max_speed2 = kick_translation_avx512(x, v, f, im, dt, kicks);
+    kick_rotation(n, w, a, t, ii, dt, kicks);
+    max_speed2
+}
+
+/// [`kick_translation`] in AVX-512 registers, four disks at a time, the rest as there: per
+/// component the same IEEE operations in the same order (`s = (1/m)·h`, `dv = F·s`, `v += dv`
+/// once or twice, `x += v·Δt`, `|v|² = vx·vx + vy·vy` — the sum of the squares commutes, so
+/// both lanes of a disk hold it exactly), and the maximum kept per lane with `>` (NaN never
+/// wins, as with `f64::max`), so the result is bit for bit that of the scalar loop.
+///
+/// # Safety
+/// The CPU must support AVX-512 F and DQ.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx2")]
+unsafe fn kick_translation_avx512(
+    x: &mut [f64],
+    v: &mut [f64],
+    f: &mut [f64],
+    im: &[f64],
+    dt: f64,
+    kicks: u32,
+) -> f64 {
+    use std::arch::x86_64::*;
+    let n = im.len();
+    assert!(x.len() == 2 * n && v.len() == 2 * n && f.len() == 2 * n);
+    let whole = n / 4 * 4;
+    // (1/m) of disks 0..4 spread to the (x, y) lanes 0, 0, 1, 1, 2, 2, 3, 3.
+    let spread = _mm512_set_epi64(3, 3, 2, 2, 1, 1, 0, 0);
+    let (h, step) = (_mm512_set1_pd(0.5 * dt), _mm512_set1_pd(dt));
+    let mut max = _mm512_setzero_pd();
+    for k in (0..whole).step_by(4) {
+        // SAFETY: k + 4 ≤ n, so disks k..k+4 are in `im` and their 8 f64 in x, v, f (asserted).
+        unsafe {
+            let im4 = _mm256_loadu_pd(im.as_ptr().add(k));
+            let s = _mm512_mul_pd(
+                _mm512_permutexvar_pd(spread, _mm512_castpd256_pd512(im4)),
+                h,
+            );
+            let (fp, vp, xp) = (
+                f.as_mut_ptr().add(2 * k),
+                v.as_mut_ptr().add(2 * k),
+                x.as_mut_ptr().add(2 * k),
+            );
+            let dv = _mm512_mul_pd(_mm512_loadu_pd(fp), s);
+            let mut vel = _mm512_loadu_pd(vp);
+            if kicks == 2 {
+                vel = _mm512_add_pd(vel, dv);
+            }
+            vel = _mm512_add_pd(vel, dv);
+            _mm512_storeu_pd(vp, vel);
+            _mm512_storeu_pd(fp, _mm512_setzero_pd());
+            _mm512_storeu_pd(
+                xp,
+                _mm512_add_pd(_mm512_loadu_pd(xp), _mm512_mul_pd(vel, step)),
+            );
+            let sq = _mm512_mul_pd(vel, vel);
+            let speed2 = _mm512_add_pd(sq, _mm512_permute_pd::<0b0101_0101>(sq));
+            let wins = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(speed2, max);
+            max = _mm512_mask_blend_pd(wins, max, speed2);
+        }
+    }
+    let mut lanes = [0.0f64; 8];
+    // SAFETY: eight f64 into an array of eight.
+    unsafe { _mm512_storeu_pd(lanes.as_mut_ptr(), max) };
+    let rest = kick_translation(
+        &mut x[2 * whole..],
+        &mut v[2 * whole..],
+        &mut f[2 * whole..],
+        &im[whole..],
+        dt,
+        kicks,
+    );
+    lanes.into_iter().fold(rest, f64::max)
 }
 
 /// The loops of [`kick_drift`] over one chunk: the operations of the DVec2 form
@@ -135,6 +225,23 @@ fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
         dt,
         kicks,
     } = args;
+    let n = im.len();
+    let (x, v, f) = (&mut x[..2 * n], &mut v[..2 * n], &mut f[..2 * n]);
+    let max_speed2 = kick_translation(x, v, f, im, dt, kicks);
+    kick_rotation(n, w, a, t, ii, dt, kicks);
+    max_speed2
+}
+
+/// The translation of one chunk: kicks, drift, forces cleared; returns the largest |v|².
+#[inline(always)]
+fn kick_translation(
+    x: &mut [f64],
+    v: &mut [f64],
+    f: &mut [f64],
+    im: &[f64],
+    dt: f64,
+    kicks: u32,
+) -> f64 {
     let h = 0.5 * dt;
     let n = im.len();
     let (x, v, f) = (&mut x[..2 * n], &mut v[..2 * n], &mut f[..2 * n]);
@@ -155,6 +262,22 @@ fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
         x[2 * k + 1] += vy * dt;
         max_speed2 = max_speed2.max(vx * vx + vy * vy);
     }
+    max_speed2
+}
+
+/// The rotation of the chunk's `n` disks (ω kicked when `t` and `ii` hold one entry per disk): kicks of ω, torques
+/// cleared; θ drifts either way.
+#[inline(always)]
+fn kick_rotation(
+    n: usize,
+    w: &mut [f64],
+    a: &mut [f64],
+    t: &mut [f64],
+    ii: &[f64],
+    dt: f64,
+    kicks: u32,
+) {
+    let h = 0.5 * dt;
     let (w, a) = (&mut w[..n], &mut a[..n]);
     if t.len() == n && ii.len() == n {
         for k in 0..n {
@@ -171,7 +294,6 @@ fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
             a[k] += w[k] * dt;
         }
     }
-    max_speed2
 }
 
 /// A slice of DVec2 as its 2n f64 (x0, y0, x1, y1, …).

@@ -5,7 +5,7 @@
 //! reassociation, max/min with the x86 semantics the scalar code compiles to — so a computation
 //! on lanes gives, lane by lane, the scalar computation's result bit for bit (tested:
 //! `lanes::lane_arithmetic_equals_scalar_arithmetic_bit_for_bit`,
-//! `determinism::every_encoding_of_the_pair_loop_gives_bit_identical_results`).
+//! `determinism::every_encoding_of_the_pair_loop_and_the_kick_gives_bit_identical_results`).
 //!
 //! # Safety
 //! A `V8` exists only where the CPU has AVX-512 (F, DQ): the ways to make one from nothing

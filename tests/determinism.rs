@@ -125,10 +125,11 @@ fn a_run_of_many_steps_equals_as_many_single_steps_bit_for_bit() {
 }
 
 #[test]
-fn every_encoding_of_the_pair_loop_gives_bit_identical_results() {
+fn every_encoding_of_the_pair_loop_and_the_kick_gives_bit_identical_results() {
     // The AVX2 loop is the scalar loop VEX-encoded; the AVX-512 loop evaluates eight pairs per
-    // instruction. Both use the scalar loop's operations in its order (no fused multiply-adds),
-    // so machines with and without them follow the same trajectories. Each law takes its own
+    // instruction, and the AVX-512 kick four disks. All use the scalar loops' operations in
+    // their order (no fused multiply-adds: one in the AVX-512 drift fails this test), so
+    // machines with and without them follow the same trajectories. Each law takes its own
     // path through the vector loop (branch-free forms, or lane by lane for φf and kt = 0).
     use dem::contact::LinearNormal;
     use dem::forces::Encoding;
