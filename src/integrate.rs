@@ -119,23 +119,10 @@ impl KickArgs<'_> {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx2")]
 unsafe fn kick_drift_avx512(args: KickArgs<'_>) -> f64 {
-    let KickArgs {
-        x,
-        v,
-        f,
-        im,
-        w,
-        a,
-        t,
-        ii,
-        dt,
-        kicks,
-    } = args;
-    let n = im.len();
-    let (x, v, f) = (&mut x[..2 * n], &mut v[..2 * n], &mut f[..2 * n]);
-    let max_speed2 = kick_translation_avx512(x, v, f, im, dt, kicks);
-    kick_rotation(n, w, a, t, ii, dt, kicks);
-    max_speed2
+    // SAFETY: this function's own condition (the CPU has AVX-512 F and DQ).
+    kick_drift_with(args, |x, v, f, im, dt, kicks| unsafe {
+        kick_translation_avx512(x, v, f, im, dt, kicks)
+    })
 }
 
 /// [`kick_translation`] in AVX-512 registers, four disks at a time, the rest as there: per
@@ -213,6 +200,16 @@ unsafe fn kick_translation_avx512(
 /// (`v += F·(h/m)`, `x += v·Δt`, |v|² = vx² + vy²) component by component.
 #[inline(always)]
 fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
+    kick_drift_with(args, kick_translation)
+}
+
+/// One chunk with `translate` for the translation ([`kick_translation`] or its AVX-512 form)
+/// and [`kick_rotation`] for the rotation.
+#[inline(always)]
+fn kick_drift_with(
+    args: KickArgs<'_>,
+    translate: impl FnOnce(&mut [f64], &mut [f64], &mut [f64], &[f64], f64, u32) -> f64,
+) -> f64 {
     let KickArgs {
         x,
         v,
@@ -227,7 +224,7 @@ fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
     } = args;
     let n = im.len();
     let (x, v, f) = (&mut x[..2 * n], &mut v[..2 * n], &mut f[..2 * n]);
-    let max_speed2 = kick_translation(x, v, f, im, dt, kicks);
+    let max_speed2 = translate(x, v, f, im, dt, kicks);
     kick_rotation(n, w, a, t, ii, dt, kicks);
     max_speed2
 }
