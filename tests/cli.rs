@@ -281,6 +281,16 @@ fn an_unknown_law_is_refused() {
 }
 
 #[test]
+fn a_recording_queue_of_no_frames_is_refused() {
+    refused(
+        "queue",
+        "[particles]\ndensity = 3.0",
+        "[recording]\nqueue = 0\n\n[particles]\ndensity = 3.0",
+        &["recording.queue", "frames held for the logger"],
+    );
+}
+
+#[test]
 fn a_run_that_blows_up_stops_with_a_diagnosis() {
     // 30 m/s into a soft spring: the overlap passes the limit within a few steps of contact.
     let text = GOOD

@@ -92,6 +92,10 @@ fn box_scenario(dir: &Path, duration: &str) -> PathBuf {
 fn a_headless_recording_holds_every_entity_with_one_batch_per_frame() {
     let dir = scratch("plain");
     let path = box_scenario(&dir, "4e-3");
+    // Room for all 21 frames, so a busy machine cannot make the logger drop one (dropping is
+    // the next test's subject).
+    let toml = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, format!("{toml}\n[recording]\nqueue = 32\n")).unwrap();
     let rrd = dir.join("run.rrd");
     let out = dem()
         .args(["run"])

@@ -85,7 +85,7 @@ impl Options {
                 contact_force_min: r.contact_force_min,
                 strain_radius: r.strain_radius,
             },
-            queue: 4,
+            queue: r.queue,
         }
     }
 }

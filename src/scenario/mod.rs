@@ -384,6 +384,11 @@ impl Ctx {
             r.strain_radius,
             "the coarse-graining radius in mean diameters, e.g. 3",
         )?;
+        self.positive(
+            "recording.queue",
+            r.queue as f64,
+            "the frames held for the logger, e.g. 4",
+        )?;
         let settings = Settings {
             dt,
             gravity,

@@ -55,6 +55,11 @@ pub struct RecordingSpec {
     /// Coarse-graining radius of the local strain field, in mean disk diameters. Default 3.
     #[serde(default = "default_strain_radius")]
     pub strain_radius: f64,
+    /// Frames held for the logger before new ones are dropped (the step loop never waits on
+    /// it). Default 4; a larger queue rides out a busy machine (each held frame costs about
+    /// 100 bytes per disk and per touching contact).
+    #[serde(default = "default_queue")]
+    pub queue: usize,
 }
 
 impl Default for RecordingSpec {
@@ -66,6 +71,7 @@ impl Default for RecordingSpec {
             contacts: true,
             contact_force_min: 0.0,
             strain_radius: default_strain_radius(),
+            queue: default_queue(),
         }
     }
 }
@@ -75,6 +81,9 @@ fn default_true() -> bool {
 }
 fn default_strain_radius() -> f64 {
     3.0
+}
+fn default_queue() -> usize {
+    4
 }
 
 /// The per-disk field a recording colours the disks by.
