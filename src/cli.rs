@@ -884,7 +884,7 @@ fn bench_recording(
                 contact_force_min: 0.0,
                 strain_radius: 3.0,
             },
-            queue: 4,
+            queue: crate::scenario::RecordingSpec::default().queue,
         };
         let mut rec = Recorder::start_named(&options, "bench", "`dem bench` scene", &world)?;
         let t = bench::time_steps_repeated(&mut world, steps, repeat, &mut rec);

@@ -22,9 +22,10 @@ const MIN_LEN: usize = 4096;
 ///
 /// The particles go in chunks of [`MIN_LEN`] (over the threads when there are several), each
 /// through loops over plain f64 arrays — with AVX-512 when the CPU has it and
-/// [`crate::forces::Encoding`] allows it (the translation written out four disks at a time,
-/// −2 to −5 % per particle-step at 1950 and 10⁵ disks, `benches/ab.sh`), the same operations
-/// either way (a maximum does not depend on the order it is taken in), so the result is too.
+/// [`crate::forces::Encoding`] allows it (the translation written out four disks at a time:
+/// median −4.5 % per particle-step at 1950 disks, −1.6 % at 10⁵, `benches/ab.sh`), the same
+/// operations either way (a maximum does not depend on the order it is taken in), so the result
+/// is too.
 pub fn kick_drift(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64 {
     let n = p.len();
     let Particles {
@@ -196,8 +197,7 @@ unsafe fn kick_translation_avx512(
     lanes.into_iter().fold(rest, f64::max)
 }
 
-/// The loops of [`kick_drift`] over one chunk: the operations of the DVec2 form
-/// (`v += F·(h/m)`, `x += v·Δt`, |v|² = vx² + vy²) component by component.
+/// The loops of [`kick_drift`] over one chunk, as the compiler vectorises them.
 #[inline(always)]
 fn kick_drift_chunk(args: KickArgs<'_>) -> f64 {
     kick_drift_with(args, kick_translation)
@@ -229,7 +229,9 @@ fn kick_drift_with(
     max_speed2
 }
 
-/// The translation of one chunk: kicks, drift, forces cleared; returns the largest |v|².
+/// The translation of one chunk — kicks, drift, forces cleared — with the operations of the
+/// DVec2 form (`v += F·(h/m)`, `x += v·Δt`, |v|² = vx² + vy²) component by component; returns
+/// the largest |v|².
 #[inline(always)]
 fn kick_translation(
     x: &mut [f64],
@@ -262,8 +264,8 @@ fn kick_translation(
     max_speed2
 }
 
-/// The rotation of the chunk's `n` disks (ω kicked when `t` and `ii` hold one entry per disk): kicks of ω, torques
-/// cleared; θ drifts either way.
+/// The rotation of the chunk's `n` disks: when `t` and `ii` hold one entry per disk, ω kicked
+/// and the torques cleared; θ drifts either way.
 #[inline(always)]
 fn kick_rotation(
     n: usize,

@@ -56,8 +56,8 @@ pub struct RecordingSpec {
     #[serde(default = "default_strain_radius")]
     pub strain_radius: f64,
     /// Frames held for the logger before new ones are dropped (the step loop never waits on
-    /// it). Default 4; a larger queue rides out a busy machine (each held frame costs about
-    /// 100 bytes per disk and per touching contact).
+    /// it). Default 4; a larger queue rides out a busy machine (a held frame takes 32 bytes
+    /// per disk and 16 per touching contact).
     #[serde(default = "default_queue")]
     pub queue: usize,
 }
