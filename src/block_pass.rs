@@ -9,19 +9,29 @@
 //!
 //! # Order, and what it waits for
 //! The pairs of block b have i in b and j ≥ i, so they read blocks b..=reach(b) only
-//! ([`crate::neighbours::PairList::block_reach`]). Blocks are claimed in descending order: a
-//! block's pair loop needs the blocks above it drifted, and they were claimed first, so on one
-//! thread nothing waits, and on several a block waits only for the few above it still drifting
-//! (the highest block not yet drifted is always being drifted by its claimer, who waits for
-//! nothing before drifting: the sweep cannot deadlock).
+//! ([`crate::neighbours::PairList::block_reach`]). The blocks are cut into one range of consecutive
+//! blocks per thread, of about equal work ([`ranges`]), and each thread sweeps its own range from
+//! the top block down. A block, the blocks its pairs read and the particles its deferred shares go
+//! into are then mostly written by one core, step after step. (Blocks claimed one at a time by
+//! whichever thread came next had most of a block's lines last written by the other core: on two
+//! threads at 5·10⁴ disks the kick took a third more samples for it (`perf record`), and two-thread
+//! steps at 5·10⁴–10⁵ disks 8–14 % longer; none at 10⁶.) Before its top block a thread drifts the
+//! bottom blocks of its range that the range below reaches, so the thread below need not wait for
+//! them; a thread that has run out of its own range takes blocks from the bottom of the others' (a
+//! shared machine does not give both threads the same speed), its pair loop drifting any block
+//! above that no one has claimed yet.
 //!
-//! The deferred lists (the shares of pairs whose j is in a later block, [`crate::forces`]) are
-//! added from the last block's down to the first's. A block's list may go in once its own pair
-//! loop is done and every list above it is in: all its targets' blocks have then finished. So
-//! whoever finishes a block adds the lists whose turn has come (one thread at a time; a thread
-//! that finds another adding moves on), while other blocks are still in their pair loops, and
-//! only the lowest blocks' lists are left for after the sweep — on two threads the sequential
-//! pass mostly disappears, on one the targets are still in the cache.
+//! A block's drift is claimed once, by its owner or by a pair loop that needs it; a pair loop
+//! waits only for a drift that its claimer is doing now, and drifts wait for nothing, so the
+//! sweep cannot deadlock, also when fewer threads turn up than there are ranges (a thread takes
+//! every range left). On one thread it is one range, swept top down: nothing waits.
+//!
+//! The deferred lists (the shares of pairs whose j is in a later block, [`crate::forces`]) go
+//! into a particle of block c after c's own pairs, from the highest source block down. So list
+//! b may go in once the blocks it reaches have finished their pairs and the lists between b and
+//! the last block it reaches are in; the thread that finished block b adds it as soon as that
+//! holds, while other blocks are still in their pair loops. Only a few are left for after the
+//! sweep: those that reach the bottom of a range above (done last by its owner).
 //!
 //! Each particle goes through the same operations as in the separate passes — the same kicks
 //! and drift ([`crate::integrate`]), the same pair loop with its fixed order of additions and the
@@ -31,7 +41,7 @@
 //! on the drift proves that no rebuild is due, and only over several blocks (two threads −5 to
 //! −15 % at 5·10⁴–10⁶ disks; one thread about −5 %).
 
-use std::sync::atomic::{AtomicIsize, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicIsize, AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 use glam::DVec2;
@@ -81,17 +91,19 @@ pub fn max_length2(forces: &[DVec2]) -> f64 {
     lanes.into_iter().chain(tail).fold(0.0, f64::max)
 }
 
-/// Per block, the sweep in which its particles drifted (`epoch`: sweeps so far). Kept between
-/// sweeps so that no sweep allocates or clears flags.
+/// Per block, the sweep in which its drift was claimed and the one in which its particles
+/// drifted (`epoch`: sweeps so far). Kept between sweeps so that no sweep clears flags.
 #[derive(Debug, Default)]
 pub struct Progress {
     epoch: u64,
+    claimed: Vec<AtomicU64>,
     drifted: Vec<AtomicU64>,
 }
 
 impl Progress {
     /// Flags for `blocks` blocks (new ones have drifted in no sweep).
     pub(crate) fn resize(&mut self, blocks: usize) {
+        self.claimed.resize_with(blocks, AtomicU64::default);
         self.drifted.resize_with(blocks, AtomicU64::default);
     }
 }
@@ -104,8 +116,10 @@ impl Clone for Progress {
 }
 
 /// The particle arrays the sweep writes, as pointers shared by the threads. Every block's
-/// range is written by the thread that claimed the block and read by others only after its
-/// drift flag is set (module doc; the safety comments below say where).
+/// range is written by the thread that claimed its drift, read by others only after its drift
+/// flag is set, and its forces then written by the thread that claimed its pairs, or by the
+/// adder of a deferred list once those pairs are done (module doc; the safety comments below
+/// say where).
 #[derive(Clone, Copy)]
 struct Shared {
     pos: *mut DVec2,
@@ -150,10 +164,11 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         blocks == n.div_ceil(BLOCK).max(1) && reach.len() == blocks,
         "the pair list's blocks match the particles"
     );
+    let block_start = arrays.block_start;
     let (deferred, progress) = scratch.parts(blocks);
     progress.epoch += 1;
     let epoch = progress.epoch;
-    let drifted = &progress.drifted[..];
+    let (drifted, claimed) = (&progress.drifted[..], &progress.claimed[..]);
     // Every block's share of the pair list, claimed once.
     let parts: Vec<_> = forces::split_pairs(arrays, deferred)
         .map(|part| Mutex::new(Some(part)))
@@ -193,41 +208,16 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     };
     let (radius, inv_mass, inv_inertia) = (&radius[..], &inv_mass[..], &inv_inertia[..]);
     let encoding = Encoding::current();
-    // 4a'. The deferred lists, from the last block's down (the fixed order of
-    // [`crate::forces`]): each block publishes its list once its own pairs are done, and
-    // whoever finishes a block adds the lists whose turn has come, one adder at a time.
-    let finished: Vec<OnceLock<&[Deferred]>> = (0..blocks).map(|_| OnceLock::new()).collect();
-    let next_list = Mutex::new(blocks as isize - 1);
-    let add_lists = |next: &mut isize| -> f64 {
-        let shared: Shared = shared;
-        let mut max = 0.0f64;
-        while *next >= 0 {
-            let Some(list) = finished[*next as usize].get() else {
-                break;
-            };
-            // SAFETY: a list's j were indexed by its block's pair loop (so they are particles:
-            // every array has n entries, asserted above) and lie in blocks above its own; every
-            // list above this one was added, each after its block had finished (published):
-            // those blocks' threads no longer touch their forces and torques, and the adders
-            // take turns (the mutex).
-            max =
-                max.max(unsafe { forces::add_list(list, shared.force, shared.torque, T::ACTIVE) });
-            *next -= 1;
-        }
-        max
-    };
-    let block = |b: usize| -> SweepOutcome {
+    // The last block whose particles block b's pairs reach.
+    let last = |b: usize| reach[b].clamp(b, blocks - 1);
+    // 1–2. Kick and drift block b's particles, clearing their forces, by whoever claims it.
+    let drift = |b: usize| -> f64 {
         let shared: Shared = shared; // the whole struct (Sync), not its fields
-        let part: PairPart<'_> = parts[b]
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .take()
-            .expect("every block is claimed once");
         let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
         let m = hi - lo;
-        // 1–2. Kick and drift the block's particles, clearing their forces.
-        // SAFETY: block b's range lo..hi is written only here, by its one claimer, and read by
-        // nobody before its flag is set below (pair loops wait for it); the slices end before.
+        // SAFETY: block b's range lo..hi is written only here, by the one thread that claimed
+        // its drift, and read by nobody before its flag is set below (pair loops wait for it);
+        // the slices end before.
         let max_speed2 = unsafe {
             let (t, ii): (&mut [f64], &[f64]) = if args.rotation {
                 (
@@ -252,15 +242,64 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             .run(encoding)
         };
         drifted[b].store(epoch, Ordering::Release);
-        // 4a. The block's pairs, once the blocks they reach have drifted.
-        let last = reach[b].clamp(b, blocks - 1);
-        for flag in &drifted[b + 1..=last] {
-            wait_for(flag, epoch);
+        max_speed2
+    };
+    // Block b drifted in this sweep: by this thread if no one has claimed it yet (its |v|²
+    // returned), else by its claimer, who is drifting it now and waits for nothing (0 returned).
+    let ensure_drifted = |b: usize| -> f64 {
+        if claimed[b].swap(epoch, Ordering::AcqRel) != epoch {
+            drift(b)
+        } else {
+            wait_for(&drifted[b], epoch);
+            0.0
         }
-        let end = ((last + 1) * BLOCK).min(n);
-        // SAFETY: particles lo..end are in blocks b..=last, all drifted in this sweep (flags
+    };
+    // 4a'. The deferred lists. Into a particle of block c go first c's own pairs, then the
+    // shares of the lists that reach it from the highest source block down (the fixed order of
+    // [`crate::forces`]). So list b may go in once the blocks it reaches (b + 1..=last(b)) have
+    // finished their own pairs and the lists between (b + 1..last(b)), the only ones that can
+    // reach the same particles before it, are in. Each list is added by the thread that
+    // finished its block, as soon as that holds, or after the sweep.
+    let finished: Vec<OnceLock<&[Deferred]>> = (0..blocks).map(|_| OnceLock::new()).collect();
+    let added: Vec<AtomicBool> = (0..blocks).map(|_| AtomicBool::new(false)).collect();
+    let try_add = |b: usize| -> Option<f64> {
+        let top = last(b);
+        let due = (b + 1..=top).all(|c| finished[c].get().is_some())
+            && (b + 1..top).all(|c| added[c].load(Ordering::Acquire));
+        if !due {
+            return None;
+        }
+        let shared: Shared = shared;
+        let list = finished[b]
+            .get()
+            .expect("a block's list is added after its pairs");
+        // SAFETY: the list's j were indexed by its block's pair loop (so they are particles:
+        // every array has n entries, asserted above) and lie in blocks b + 1..=top; those
+        // blocks' pair loops have finished (their threads no longer touch their forces and
+        // torques), every other list that reaches them is either in (b + 1..top, acquired
+        // above) or waits for this one (it is below b, and b lies between it and its top).
+        let max = unsafe { forces::add_list(list, shared.force, shared.torque, T::ACTIVE) };
+        added[b].store(true, Ordering::Release);
+        Some(max)
+    };
+    // 4a. Block b's pairs, once the blocks they reach have drifted; returns whether a pair was
+    // flagged, the largest |v|² of the blocks it drifted and the block's largest |F|².
+    let pair_loop = |b: usize| -> (bool, f64, f64) {
+        let shared: Shared = shared;
+        let part: PairPart<'_> = parts[b]
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take()
+            .expect("every block's pairs are claimed once");
+        let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+        let m = hi - lo;
+        let top = last(b);
+        let max_speed2 = (b + 1..=top).map(ensure_drifted).fold(0.0, f64::max);
+        let end = ((top + 1) * BLOCK).min(n);
+        // SAFETY: particles lo..end are in blocks b..=top, all drifted in this sweep (flags
         // acquired above): nobody writes their positions, velocities or spins again before the
-        // sweep ends. Forces and torques lo..hi are block b's, written only by this thread.
+        // sweep ends. Forces and torques lo..hi are block b's, written only by this thread
+        // until its list is published below.
         let list: &mut Vec<Deferred> = part.deferred;
         let flagged = unsafe {
             let state = PairState {
@@ -291,49 +330,124 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         // The block's largest |F| so far, while its forces are in the cache.
         // SAFETY: as above, block b's forces.
         let own_max = max_length2(unsafe { std::slice::from_raw_parts(shared.force.add(lo), m) });
-        // Publish the block's list (its forces are not touched by this thread again) and add
-        // the lists that are due, unless another thread is adding them now.
+        // Publish the block's list: its forces are not touched by this thread again.
         let published = finished[b].set(list).is_ok();
         debug_assert!(published, "every block is finished once");
-        let added = match next_list.try_lock() {
-            Ok(mut next) => add_lists(&mut next),
-            Err(_) => 0.0,
-        };
-        SweepOutcome {
-            flagged,
-            max_speed2,
-            max_force2: own_max.max(added),
-        }
+        (flagged, max_speed2, own_max)
     };
-    let next = AtomicIsize::new(blocks as isize);
-    let claim_all = || {
-        let mut out = SweepOutcome::default();
-        loop {
-            let b = next.fetch_sub(1, Ordering::Relaxed) - 1;
-            if b < 0 {
-                return out;
-            }
-            out = out.merge(block(b as usize));
-        }
-    };
+    // One range of consecutive blocks per thread (module doc).
     let threads = rayon::current_num_threads().min(blocks);
+    let ranges = ranges(block_start, n, threads);
+    // The blocks of each range not yet claimed for their pairs: its owner takes them from the
+    // top down, a thread that has run out of ranges from the bottom up (a thief's pair loop
+    // drifts the blocks above it that no one has claimed yet).
+    let unclaimed: Vec<Mutex<(usize, usize)>> = ranges.iter().map(|&r| Mutex::new(r)).collect();
+    let take = |r: usize, from_top: bool| -> Option<usize> {
+        let mut left = unclaimed[r].lock().unwrap_or_else(|e| e.into_inner());
+        if left.0 >= left.1 {
+            return None;
+        }
+        Some(if from_top {
+            left.1 -= 1;
+            left.1
+        } else {
+            left.0 += 1;
+            left.0 - 1
+        })
+    };
+    // Block b: drift (unless done), pairs, then the lists due now, from the highest block down
+    // (a list may be due only once those above it are in).
+    let run_block = |b: usize, out: &mut SweepOutcome, pending: &mut Vec<usize>| {
+        let own_speed2 = ensure_drifted(b);
+        let (flagged, speed2, force2) = pair_loop(b);
+        *out = out.merge(SweepOutcome {
+            flagged,
+            max_speed2: own_speed2.max(speed2),
+            max_force2: force2,
+        });
+        pending.push(b);
+        pending.sort_unstable_by(|x, y| y.cmp(x));
+        pending.retain(|&p| match try_add(p) {
+            Some(max) => {
+                out.max_force2 = out.max_force2.max(max);
+                false
+            }
+            None => true,
+        });
+    };
+    let next = AtomicIsize::new(ranges.len() as isize);
+    let worker = || {
+        let mut out = SweepOutcome::default();
+        let mut pending: Vec<usize> = Vec::new();
+        // Own ranges, from the top one down: first the blocks the ranges below reach, so that
+        // their pair loops need not wait, then every block from the top down.
+        loop {
+            let r = next.fetch_sub(1, Ordering::Relaxed) - 1;
+            if r < 0 {
+                break;
+            }
+            let (lo, hi) = ranges[r as usize];
+            let reached = (0..lo).map(last).max().unwrap_or(0);
+            for c in lo..=reached.min(hi - 1) {
+                out.max_speed2 = out.max_speed2.max(ensure_drifted(c));
+            }
+            while let Some(b) = take(r as usize, true) {
+                run_block(b, &mut out, &mut pending);
+            }
+        }
+        // Then the bottoms of the others' ranges.
+        for r in (0..ranges.len()).rev() {
+            while let Some(b) = take(r, false) {
+                run_block(b, &mut out, &mut pending);
+            }
+        }
+        out
+    };
     let out = if threads <= 1 {
-        claim_all()
+        worker()
     } else {
         (0..threads)
             .into_par_iter()
-            .map(|_| claim_all())
+            .map(|_| worker())
             .reduce(SweepOutcome::default, SweepOutcome::merge)
     };
     drop(parts);
-    // 4a'. The lists still due (the lowest blocks', or all of them when the adder was busy).
-    let mut next = next_list.into_inner().unwrap_or_else(|e| e.into_inner());
-    let deferred_max = add_lists(&mut next);
-    assert!(next < 0, "every block's deferred list was added");
+    // 4a'. The lists still due (those that reach the bottom of a range above their own), in
+    // the fixed order, from the highest block down.
+    let mut deferred_max = 0.0f64;
+    for b in (0..blocks).rev() {
+        if !added[b].load(Ordering::Relaxed) {
+            let max = try_add(b).expect("every block has finished: every list is due");
+            deferred_max = deferred_max.max(max);
+        }
+    }
     SweepOutcome {
         max_force2: out.max_force2.max(deferred_max),
         ..out
     }
+}
+
+/// The blocks cut into `parts` ranges of consecutive blocks, each range about the same work
+/// (pairs plus particles), from the bottom up. A thread takes a whole range, so a block and
+/// the blocks its pairs reach are mostly drifted, read and written by one core.
+fn ranges(block_start: &[usize], n: usize, parts: usize) -> Vec<(usize, usize)> {
+    let blocks = block_start.len() - 1;
+    let parts = parts.clamp(1, blocks);
+    let work = |b: usize| block_start[b + 1] - block_start[b] + BLOCK.min(n - b * BLOCK);
+    let total: usize = (0..blocks).map(work).sum();
+    let mut out = Vec::with_capacity(parts);
+    let (mut lo, mut done) = (0, 0);
+    for b in 0..blocks {
+        done += work(b);
+        let k = out.len() + 1;
+        // Close the range once it holds its share, leaving a block for each range still due.
+        if k < parts && (done * parts >= k * total || blocks - (b + 1) == parts - k) {
+            out.push((lo, b + 1));
+            lo = b + 1;
+        }
+    }
+    out.push((lo, blocks));
+    out
 }
 
 /// Waits until block `flag` has drifted in sweep `epoch` (its claimer is drifting it now).

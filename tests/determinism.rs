@@ -67,9 +67,13 @@ fn run_with_threads(threads: usize) -> World {
 }
 
 #[test]
-fn one_and_two_threads_give_bit_identical_results() {
+fn one_two_and_three_threads_give_bit_identical_results() {
+    // On several threads each sweeps its own range of blocks and takes blocks from the others'
+    // when done (`block_pass`): three threads over six blocks put a range boundary between
+    // every other pair of blocks.
     let a = run_with_threads(1);
     let b = run_with_threads(2);
+    let c = run_with_threads(3);
     assert!(
         a.contact_count() > 100,
         "the scene has contacts ({})",
@@ -86,7 +90,9 @@ fn one_and_two_threads_give_bit_identical_results() {
     );
     let bits = crate::support::state_bits;
     assert!(bits(&a) == bits(&b), "1 and 2 threads differ");
+    assert!(bits(&a) == bits(&c), "1 and 3 threads differ");
     assert_eq!(a.pairs.history, b.pairs.history);
+    assert_eq!(a.pairs.history, c.pairs.history);
 }
 
 #[test]
@@ -248,7 +254,8 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
     // A disk touched by disks of two lower blocks gets both their deferred shares; rounding
     // makes their order visible, so the sweep (which adds the lists as soon as their turn
     // comes, while other blocks are still in their pair loops) and the separate passes must
-    // add them in the same fixed order, on one thread or two.
+    // add them in the same fixed order, on one thread or several (four threads over six
+    // blocks: ranges of one or two blocks, so many lists reach into ranges above their own).
     let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction);
     let mut rng = Rng::new(5);
     for v in &mut w.particles.vel {
@@ -283,7 +290,7 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
         pool(threads).install(|| a.run(steps)).unwrap();
         a
     };
-    let (one, two) = (run(1), run(2));
+    let (one, two, four) = (run(1), run(2), run(4));
     let mut single = w.clone();
     pool(2)
         .install(|| (0..steps).try_for_each(|_| single.step()))
@@ -295,5 +302,6 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
     );
     let bits = crate::support::state_bits;
     assert!(bits(&one) == bits(&two), "1 and 2 threads differ");
+    assert!(bits(&one) == bits(&four), "1 and 4 threads differ");
     assert!(bits(&two) == bits(&single), "run and single steps differ");
 }
