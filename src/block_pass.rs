@@ -21,6 +21,11 @@
 //! shared machine does not give both threads the same speed), its pair loop drifting any block
 //! above that no one has claimed yet.
 //!
+//! Beyond [`RANGES_UP_TO`] particles, worlds no cache holds from one step to the next, ranges
+//! cost more than they save (two-thread steps 11 % longer at 10⁶ disks), and the blocks go one
+//! at a time, from the top down, to whichever thread is free: a block's pair loop then waits
+//! only for the few blocks above it still drifting.
+//!
 //! A block's drift is claimed once, by its owner or by a pair loop that needs it; a pair loop
 //! waits only for a drift that its claimer is doing now, and drifts wait for nothing, so the
 //! sweep cannot deadlock, also when fewer threads turn up than there are ranges (a thread takes
@@ -51,6 +56,13 @@ use crate::contact::{NormalLaw, TangentialLaw};
 use crate::forces::{self, Block, Deferred, Encoding, PairArrays, PairPart, PairState, BLOCK};
 use crate::integrate::KickArgs;
 use crate::particles::Particles;
+
+/// Up to this many particles the sweep gives each thread a range of consecutive blocks; beyond,
+/// the blocks go one at a time, from the top down, to whichever thread comes next (module doc).
+/// Measured on two threads by switching between the two every few hundred steps of one run
+/// (2026-12-15, 17:50–18:05 UTC; median ratio of ranges to single blocks over 10–12 pairs of
+/// segments): 0.91 at 5·10⁴ disks, 0.94 at 10⁵, 0.96 at 2·10⁵, 1.01 at 4·10⁵, 1.11 at 10⁶.
+pub const RANGES_UP_TO: usize = 300_000;
 
 /// What a sweep found.
 #[derive(Clone, Copy, Debug, Default)]
@@ -375,14 +387,27 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             None => true,
         });
     };
-    let next = AtomicIsize::new(ranges.len() as isize);
+    let (next_range, next_block) = (
+        AtomicIsize::new(ranges.len() as isize),
+        AtomicIsize::new(blocks as isize),
+    );
     let worker = || {
         let mut out = SweepOutcome::default();
         let mut pending: Vec<usize> = Vec::new();
+        if n > RANGES_UP_TO {
+            // Block by block, from the top down, by whichever thread comes next.
+            loop {
+                let b = next_block.fetch_sub(1, Ordering::Relaxed) - 1;
+                if b < 0 {
+                    return out;
+                }
+                run_block(b as usize, &mut out, &mut pending);
+            }
+        }
         // Own ranges, from the top one down: first the blocks the ranges below reach, so that
         // their pair loops need not wait, then every block from the top down.
         loop {
-            let r = next.fetch_sub(1, Ordering::Relaxed) - 1;
+            let r = next_range.fetch_sub(1, Ordering::Relaxed) - 1;
             if r < 0 {
                 break;
             }

@@ -305,3 +305,46 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
     assert!(bits(&one) == bits(&four), "1 and 4 threads differ");
     assert!(bits(&two) == bits(&single), "run and single steps differ");
 }
+
+#[test]
+fn a_world_too_large_for_ranges_gives_bit_identical_results_on_any_thread_count() {
+    // Beyond `RANGES_UP_TO` disks the sweep hands out single blocks to whichever thread is
+    // free instead of ranges (`block_pass`): the same results, bit for bit, on any number of
+    // threads (four on two cores: threads preempted mid-sweep) and as single steps, which do
+    // not sweep.
+    let n = dem::block_pass::RANGES_UP_TO + 20_000;
+    let mut w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingCohesionFriction);
+    assert!(w.particles.len() > dem::block_pass::RANGES_UP_TO);
+    let mut rng = Rng::new(9);
+    for v in &mut w.particles.vel {
+        *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;
+    }
+    w.rebuild_neighbours();
+    let steps = 60;
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    let run = |threads| {
+        let mut a = w.clone();
+        pool(threads).install(|| a.run(steps)).unwrap();
+        a
+    };
+    let (one, two, four) = (run(1), run(2), run(4));
+    let mut single = w.clone();
+    pool(2)
+        .install(|| (0..steps).try_for_each(|_| single.step()))
+        .unwrap();
+    assert!(
+        two.swept_steps - w.swept_steps > steps / 2,
+        "the run swept ({} of {steps} steps)",
+        two.swept_steps - w.swept_steps
+    );
+    let bits = crate::support::state_bits;
+    assert!(bits(&one) == bits(&two), "1 and 2 threads differ");
+    assert!(bits(&one) == bits(&four), "1 and 4 threads differ");
+    assert!(bits(&two) == bits(&single), "run and single steps differ");
+    assert_eq!(one.pairs.history, two.pairs.history);
+}
