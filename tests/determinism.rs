@@ -257,11 +257,7 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
     // add them in the same fixed order, on one thread or several (four threads over six
     // blocks: ranges of one or two blocks, so many lists reach into ranges above their own).
     let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction);
-    let mut rng = Rng::new(5);
-    for v in &mut w.particles.vel {
-        *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;
-    }
-    w.rebuild_neighbours();
+    stir(&mut w, 5);
     let block = |k: u32| k as usize / dem::forces::BLOCK;
     let p = &w.particles;
     let mut sources: std::collections::BTreeMap<u32, std::collections::BTreeSet<usize>> =
@@ -278,23 +274,9 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
         several >= 5,
         "disks touched from two lower blocks ({several})"
     );
-    let pool = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-    };
     let steps = 400;
-    let run = |threads| {
-        let mut a = w.clone();
-        pool(threads).install(|| a.run(steps)).unwrap();
-        a
-    };
-    let (one, two, four) = (run(1), run(2), run(4));
-    let mut single = w.clone();
-    pool(2)
-        .install(|| (0..steps).try_for_each(|_| single.step()))
-        .unwrap();
+    let (runs, single) = runs_and_single_steps(&w, steps, [1, 2, 4]);
+    let [one, two, four] = runs;
     assert!(
         one.swept_steps > steps / 2 && single.swept_steps == w.swept_steps,
         "the runs swept ({} of {steps} steps), single steps did not",
@@ -315,28 +297,10 @@ fn a_world_too_large_for_ranges_gives_bit_identical_results_on_any_thread_count(
     let n = dem::block_pass::RANGES_UP_TO + 20_000;
     let mut w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingCohesionFriction);
     assert!(w.particles.len() > dem::block_pass::RANGES_UP_TO);
-    let mut rng = Rng::new(9);
-    for v in &mut w.particles.vel {
-        *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;
-    }
-    w.rebuild_neighbours();
+    stir(&mut w, 9);
     let steps = 60;
-    let pool = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-    };
-    let run = |threads| {
-        let mut a = w.clone();
-        pool(threads).install(|| a.run(steps)).unwrap();
-        a
-    };
-    let (one, two, four) = (run(1), run(2), run(4));
-    let mut single = w.clone();
-    pool(2)
-        .install(|| (0..steps).try_for_each(|_| single.step()))
-        .unwrap();
+    let (runs, single) = runs_and_single_steps(&w, steps, [1, 2, 4]);
+    let [one, two, four] = runs;
     assert!(
         two.swept_steps - w.swept_steps > steps / 2,
         "the run swept ({} of {steps} steps)",
@@ -347,4 +311,38 @@ fn a_world_too_large_for_ranges_gives_bit_identical_results_on_any_thread_count(
     assert!(bits(&one) == bits(&four), "1 and 4 threads differ");
     assert!(bits(&two) == bits(&single), "run and single steps differ");
     assert_eq!(one.pairs.history, two.pairs.history);
+}
+
+/// Random velocities of up to 0.05 m/s per component (seed `seed`), and the list rebuilt.
+fn stir(w: &mut World, seed: u64) {
+    let mut rng = Rng::new(seed);
+    for v in &mut w.particles.vel {
+        *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;
+    }
+    w.rebuild_neighbours();
+}
+
+/// `w` run for `steps` steps on each of `threads` threads (a copy each), and a copy advanced
+/// by as many single steps (which do not sweep) on two threads.
+fn runs_and_single_steps<const K: usize>(
+    w: &World,
+    steps: u64,
+    threads: [usize; K],
+) -> ([World; K], World) {
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    let runs = threads.map(|t| {
+        let mut a = w.clone();
+        pool(t).install(|| a.run(steps)).unwrap();
+        a
+    });
+    let mut single = w.clone();
+    pool(2)
+        .install(|| (0..steps).try_for_each(|_| single.step()))
+        .unwrap();
+    (runs, single)
 }
