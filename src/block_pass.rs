@@ -61,7 +61,8 @@ use crate::particles::Particles;
 /// the blocks go one at a time, from the top down, to whichever thread comes next (module doc).
 /// Measured on two threads by switching between the two every few hundred steps of one run
 /// (2026-12-15, 17:50–18:05 UTC; median ratio of ranges to single blocks over 10–12 pairs of
-/// segments): 0.91 at 5·10⁴ disks, 0.94 at 10⁵, 0.96 at 2·10⁵, 1.01 at 4·10⁵, 1.11 at 10⁶.
+/// segments, `benches/schedule-ab.patch`): 1.02 at 10⁴ (quartiles 0.97–1.06), 0.90–0.91 at 5·10⁴
+/// disks, 0.94 at 10⁵, 0.96 at 2·10⁵, 1.01 at 4·10⁵, 1.11 at 10⁶.
 pub const RANGES_UP_TO: usize = 300_000;
 
 /// What a sweep found.
