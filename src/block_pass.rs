@@ -348,9 +348,13 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         debug_assert!(published, "every block is finished once");
         (flagged, max_speed2, own_max)
     };
-    // One range of consecutive blocks per thread (module doc).
+    // One range of consecutive blocks per thread, or none beyond RANGES_UP_TO (module doc).
     let threads = rayon::current_num_threads().min(blocks);
-    let ranges = ranges(block_start, n, threads);
+    let ranges = if n > RANGES_UP_TO {
+        Vec::new()
+    } else {
+        ranges(block_start, n, threads)
+    };
     // The blocks of each range not yet claimed for their pairs: its owner takes them from the
     // top down, a thread that has run out of ranges from the bottom up (a thief's pair loop
     // drifts the blocks above it that no one has claimed yet).
