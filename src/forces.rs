@@ -45,7 +45,8 @@ pub const BLOCK: usize = 2048;
 
 /// From this many particles on (about 8 MB of state, beyond L2) the AVX-512 pair loop
 /// prefetches the j side of the pairs ahead: −6.5 % at N = 10⁶, none at 5·10⁴, +3 % at 1950
-/// where everything is in L2 (`benches/ab.sh`).
+/// where everything is in L2 (`benches/ab.sh`); with the j side's radius and spin as well,
+/// −1.5 % more at 10⁶.
 const PREFETCH_FROM: usize = 20_000;
 
 /// The share of a cross pair for its j, added after the parallel loop.
@@ -453,6 +454,10 @@ impl Block<'_> {
                         _mm_prefetch::<_MM_HINT_T0>(px.wrapping_add(2 * j) as *const i8);
                         _mm_prefetch::<_MM_HINT_T0>(vx.wrapping_add(2 * j) as *const i8);
                         _mm_prefetch::<_MM_HINT_T0>(f as *const i8);
+                        // Radius and spin too: the radius gather was the loop's largest stall
+                        // at 10⁶ by perf samples; −1.5 % there, 11 of 12 pairs faster.
+                        _mm_prefetch::<_MM_HINT_T0>(ap.wrapping_add(j) as *const i8);
+                        _mm_prefetch::<_MM_HINT_T0>(wp.wrapping_add(j) as *const i8);
                     }
                 }
             }
