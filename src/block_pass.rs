@@ -22,7 +22,7 @@
 //! above that no one has claimed yet.
 //!
 //! Beyond [`RANGES_UP_TO`] particles, worlds no cache holds from one step to the next, ranges
-//! cost more than they save (two-thread steps 11 % longer at 10⁶ disks), and the blocks go one
+//! cost more than they save (two-thread steps 8 % longer at 10⁶ disks), and the blocks go one
 //! at a time, from the top down, to whichever thread is free: a block's pair loop then waits
 //! only for the few blocks above it still drifting.
 //!
@@ -59,11 +59,13 @@ use crate::particles::Particles;
 
 /// Up to this many particles the sweep gives each thread a range of consecutive blocks; beyond,
 /// the blocks go one at a time, from the top down, to whichever thread comes next (module doc).
-/// Measured on two threads by switching between the two every few hundred steps of one run
-/// (2026-12-15, 17:50–18:05 UTC; median ratio of ranges to single blocks over 10–12 pairs of
-/// segments, `benches/schedule-ab.patch`): 1.02 at 10⁴ (quartiles 0.97–1.06), 0.90–0.91 at 5·10⁴
-/// disks, 0.94 at 10⁵, 0.96 at 2·10⁵, 1.01 at 4·10⁵, 1.11 at 10⁶.
-pub const RANGES_UP_TO: usize = 300_000;
+/// Measured on two threads by switching between the two every few hundred steps of one run,
+/// in turn forwards and backwards (2026-12-15, 19:40–19:55 UTC; median ratio of ranges to
+/// single blocks over 12–16 pairs of segments, `benches/schedule-ab.patch`): 0.93 at 5·10⁴
+/// disks, 0.88 at 10⁵, 0.95 at 4·10⁵ (quartiles 0.93–0.99), 1.02 at 5·10⁵ (0.98–1.07), 1.06 at
+/// 6·10⁵, 1.03 at 8·10⁵, 1.08 at 10⁶. (Timed in one order only, as first, the limit had been
+/// 3·10⁵: the second segment of each pair runs 0.4–4 % slower whichever schedule it is.)
+pub const RANGES_UP_TO: usize = 450_000;
 
 /// What a sweep found.
 #[derive(Clone, Copy, Debug, Default)]
