@@ -29,7 +29,9 @@
 //! A block's drift is claimed once, by its owner or by a pair loop that needs it; a pair loop
 //! waits only for a drift that its claimer is doing now, and drifts wait for nothing, so the
 //! sweep cannot deadlock, also when fewer threads turn up than there are ranges (a thread takes
-//! every range left). On one thread it is one range, swept top down: nothing waits.
+//! every range left). On one thread it is one range, swept top down: nothing waits, and each
+//! block's pair loop asks the next block's kick state into L2 as it goes
+//! ([`crate::forces::Ahead`]), so that the kick finds it there.
 //!
 //! The deferred lists (the shares of pairs whose j is in a later block, [`crate::forces`]) go
 //! into a particle of block c after c's own pairs, from the highest source block down. So list
@@ -53,7 +55,9 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::contact::{NormalLaw, TangentialLaw};
-use crate::forces::{self, Block, Deferred, Encoding, PairArrays, PairPart, PairState, BLOCK};
+use crate::forces::{
+    self, Ahead, Block, Deferred, Encoding, PairArrays, PairPart, PairState, BLOCK,
+};
 use crate::integrate::KickArgs;
 use crate::particles::Particles;
 
@@ -297,6 +301,32 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         added[b].store(true, Ordering::Release);
         Some(max)
     };
+    // On one thread the block swept after b is b − 1: its pair loop asks the kick state of
+    // b − 1 into L2 as it goes ([`forces::Ahead`]). (On two threads the next block is often the
+    // other core's, whose lines this would pull over: 5–40 % slower steps, measured.)
+    let alone = rayon::current_num_threads().min(blocks) <= 1;
+    let kick_state = |b: usize| -> Ahead {
+        if !alone || n < forces::PREFETCH_FROM || b == 0 {
+            return Ahead::default();
+        }
+        let shared: Shared = shared; // the whole struct (Sync), not its fields
+        let (lo, hi) = ((b - 1) * BLOCK, b * BLOCK);
+        let of = |p: usize, bytes: usize| match p {
+            0 => (0, 0), // an array this step does not use
+            _ => (p + bytes * lo, p + bytes * hi),
+        };
+        let spin = |p: usize| if args.rotation { p } else { 0 };
+        Ahead([
+            of(shared.pos as usize, 16),
+            of(shared.vel as usize, 16),
+            of(shared.force as usize, 16),
+            of(shared.omega as usize, 8),
+            of(shared.angle as usize, 8),
+            of(spin(shared.torque as usize), 8),
+            of(inv_mass.as_ptr() as usize, 8),
+            of(spin(inv_inertia.as_ptr() as usize), 8),
+        ])
+    };
     // 4a. Block b's pairs, once the blocks they reach have drifted; returns whether a pair was
     // flagged, the largest |v|² of the blocks it drifted and the block's largest |F|².
     let pair_loop = |b: usize| -> (bool, f64, f64) {
@@ -325,6 +355,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
                 radius: &radius[lo..end],
             };
             let block = Block {
+                ahead: kick_state(b),
                 first: lo,
                 pairs: part.pairs,
                 history: part.history,

@@ -47,7 +47,17 @@ pub const BLOCK: usize = 2048;
 /// prefetches the j side of the pairs ahead: −6.5 % at N = 10⁶, none at 5·10⁴, +3 % at 1950
 /// where everything is in L2 (`benches/ab.sh`); with the j side's radius and spin as well,
 /// −1.5 % more at 10⁶.
-const PREFETCH_FROM: usize = 20_000;
+pub(crate) const PREFETCH_FROM: usize = 20_000;
+
+/// Address ranges (start, end in bytes) that the AVX-512 pair loop asks into L2 as it goes, a
+/// few lines per group of pairs, spread over the whole block. [`crate::block_pass`] gives it the
+/// next block's kick state on one thread, so that the kick that follows finds its lines there
+/// instead of waiting for them (−9 to −11 % at 10⁶ disks, −0.3 to −1.7 % at 5·10⁴: `benches/ab.sh`
+/// with `--n 50000,1000000 --threads 1 --repeat 3`, 8 of 8 pairs faster at 10⁶). Empty ranges
+/// ask for nothing. A prefetch reads nothing, so the addresses need only be computed, never
+/// valid.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Ahead(pub [(usize, usize); 8]);
 
 /// The share of a cross pair for its j, added after the parallel loop.
 #[derive(Clone, Copy, Debug)]
@@ -171,6 +181,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
         let (t, t_next) = std::mem::take(&mut t_rest).split_at_mut(n_t);
         t_rest = t_next;
         tasks.push(Block {
+            ahead: Ahead::default(),
             first: b * BLOCK,
             pairs: part.pairs,
             history: part.history,
@@ -281,6 +292,8 @@ pub(crate) struct Block<'a> {
     pub force: &'a mut [DVec2],
     pub torque: &'a mut [f64],
     pub deferred: &'a mut Vec<Deferred>,
+    /// What to ask into L2 while the loop runs (AVX-512 loop only).
+    pub ahead: Ahead,
 }
 
 /// The arguments of [`Block::run`] besides the block: the laws, the particle state, Δt and the
@@ -436,6 +449,14 @@ impl Block<'_> {
         let all_pairs = pairs;
         let prefetch = n >= PREFETCH_FROM;
         let fp = force.as_ptr() as *const f64;
+        // The `ahead` lines, spread evenly over the groups: range k, next address a.
+        let ahead = self.ahead.0;
+        let lines: usize = ahead
+            .iter()
+            .map(|&(a, e)| e.saturating_sub(a).div_ceil(64))
+            .sum();
+        let per_group = lines.div_ceil((split / 8).max(1));
+        let (mut k, mut a) = (0, ahead[0].0);
         for (c, (((pairs, h), pf), live)) in pairs
             .chunks_exact(8)
             .zip(history.chunks_exact_mut(8))
@@ -443,6 +464,18 @@ impl Block<'_> {
             .zip(live.iter_mut())
             .enumerate()
         {
+            for _ in 0..per_group {
+                while k < ahead.len() && a >= ahead[k].1 {
+                    k += 1;
+                    a = ahead.get(k).map_or(0, |r| r.0);
+                }
+                if k == ahead.len() {
+                    break;
+                }
+                // A prefetch reads nothing and cannot fault.
+                _mm_prefetch::<_MM_HINT_T1>(a as *const i8);
+                a += 64;
+            }
             // Beyond the caches the j side's state arrives late: fetch it 64 pairs ahead.
             const AHEAD: usize = 64;
             if prefetch {
@@ -608,6 +641,7 @@ impl Block<'_> {
             }
         }
         let rest = Block {
+            ahead: Ahead::default(),
             first,
             pairs: pairs_rest,
             history: history_rest,
