@@ -304,9 +304,9 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     // On one thread the block swept after b is b − 1: its pair loop asks the kick state of
     // b − 1 into L2 as it goes ([`forces::Ahead`]). (On two threads the next block is often the
     // other core's, whose lines this would pull over: 5–40 % slower steps, measured.)
-    let alone = rayon::current_num_threads().min(blocks) <= 1;
+    let threads = rayon::current_num_threads().min(blocks);
     let kick_state = |b: usize| -> Ahead {
-        if !alone || n < forces::PREFETCH_FROM || b == 0 {
+        if threads > 1 || n < forces::PREFETCH_FROM || b == 0 {
             return Ahead::default();
         }
         let shared: Shared = shared; // the whole struct (Sync), not its fields
@@ -382,7 +382,6 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         (flagged, max_speed2, own_max)
     };
     // One range of consecutive blocks per thread, or none beyond RANGES_UP_TO (module doc).
-    let threads = rayon::current_num_threads().min(blocks);
     let ranges = if n > RANGES_UP_TO {
         Vec::new()
     } else {
