@@ -282,10 +282,7 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
         "the runs swept ({} of {steps} steps), single steps did not",
         one.swept_steps - w.swept_steps
     );
-    let bits = crate::support::state_bits;
-    assert!(bits(&one) == bits(&two), "1 and 2 threads differ");
-    assert!(bits(&one) == bits(&four), "1 and 4 threads differ");
-    assert!(bits(&two) == bits(&single), "run and single steps differ");
+    same_bits_on_1_2_4_threads_and_single_steps(&one, &two, &four, &single);
 }
 
 #[test]
@@ -306,11 +303,22 @@ fn a_world_too_large_for_ranges_gives_bit_identical_results_on_any_thread_count(
         "the run swept ({} of {steps} steps)",
         two.swept_steps - w.swept_steps
     );
-    let bits = crate::support::state_bits;
-    assert!(bits(&one) == bits(&two), "1 and 2 threads differ");
-    assert!(bits(&one) == bits(&four), "1 and 4 threads differ");
-    assert!(bits(&two) == bits(&single), "run and single steps differ");
+    same_bits_on_1_2_4_threads_and_single_steps(&one, &two, &four, &single);
     assert_eq!(one.pairs.history, two.pairs.history);
+}
+
+/// Asserts that the runs on 1, 2 and 4 threads and the single steps end in the same state, bit
+/// for bit.
+fn same_bits_on_1_2_4_threads_and_single_steps(
+    one: &World,
+    two: &World,
+    four: &World,
+    single: &World,
+) {
+    let bits = crate::support::state_bits;
+    assert!(bits(one) == bits(two), "1 and 2 threads differ");
+    assert!(bits(one) == bits(four), "1 and 4 threads differ");
+    assert!(bits(two) == bits(single), "run and single steps differ");
 }
 
 /// Random velocities of up to 0.05 m/s per component (seed `seed`), and the list rebuilt.
