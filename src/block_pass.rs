@@ -21,17 +21,16 @@
 //! shared machine does not give both threads the same speed), its pair loop drifting any block
 //! above that no one has claimed yet.
 //!
-//! Beyond [`RANGES_UP_TO`] particles, worlds no cache holds from one step to the next, ranges
-//! cost more than they save (two-thread steps 8 % longer at 10⁶ disks), and the blocks go one
-//! at a time, from the top down, to whichever thread is free: a block's pair loop then waits
-//! only for the few blocks above it still drifting.
-//!
 //! A block's drift is claimed once, by its owner or by a pair loop that needs it; a pair loop
 //! waits only for a drift that its claimer is doing now, and drifts wait for nothing, so the
 //! sweep cannot deadlock, also when fewer threads turn up than there are ranges (a thread takes
-//! every range left). On one thread it is one range, swept top down: nothing waits, and each
-//! block's pair loop asks the next block's kick state into L2 as it goes
-//! ([`crate::forces::Ahead`]), so that the kick finds it there.
+//! every range left). On one thread it is one range, swept top down: nothing waits.
+//!
+//! While an owner's pair loop runs on block b, it asks the kick state of b − 1, the block it
+//! sweeps next, into L2 ([`crate::forces::Ahead`]), so that the kick finds it there: on one
+//! thread from [`crate::forces::PREFETCH_FROM`] particles on, on several from
+//! [`AHEAD_ON_THREADS_FROM`] (below, it made two-thread steps slower). A thief asks for nothing:
+//! its next block is not known.
 //!
 //! The deferred lists (the shares of pairs whose j is in a later block, [`crate::forces`]) go
 //! into a particle of block c after c's own pairs, from the highest source block down. So list
@@ -61,15 +60,15 @@ use crate::forces::{
 use crate::integrate::KickArgs;
 use crate::particles::Particles;
 
-/// Up to this many particles the sweep gives each thread a range of consecutive blocks; beyond,
-/// the blocks go one at a time, from the top down, to whichever thread comes next (module doc).
-/// Measured on two threads by switching between the two every few hundred steps of one run,
-/// in turn forwards and backwards (2026-12-15, 19:40–19:55 UTC; median ratio of ranges to
-/// single blocks over 12–16 pairs of segments, `benches/schedule-ab.patch`): 0.93 at 5·10⁴
-/// disks, 0.88 at 10⁵, 0.95 at 4·10⁵ (quartiles 0.93–0.99), 1.02 at 5·10⁵ (0.98–1.07), 1.06 at
-/// 6·10⁵, 1.03 at 8·10⁵, 1.08 at 10⁶. (Timed in one order only, as first, the limit had been
-/// 3·10⁵: the second segment of each pair runs 0.4–4 % slower whichever schedule it is.)
-pub const RANGES_UP_TO: usize = 450_000;
+/// From this many particles on, every owner thread's pair loop asks its next block's kick state
+/// into L2 ([`crate::forces::Ahead`]; on one thread from [`crate::forces::PREFETCH_FROM`]).
+/// Two threads, `dem bench --threads 2 --repeat 3` in alternating runs with and without it
+/// (2026-12-15, 21:30–21:55 UTC, `--no-default-features`): 5·10⁴ disks +5 % (medians 16.8
+/// against 15.9 ns), 10⁵ and 2·10⁵ ±1 %, 5·10⁵ −7 %, 10⁶ −5 % (17.6 against 18.6 ns; 6 of 6
+/// runs). Up to 2026-12-15 the sweep dealt blocks one at a time beyond 4.5·10⁵ disks, where
+/// ranges without the prefetch had been 2–8 % slower (`benches/schedule-ab.patch`); with it,
+/// ranges are faster at every size, so they are used at every size.
+pub const AHEAD_ON_THREADS_FROM: usize = 300_000;
 
 /// What a sweep found.
 #[derive(Clone, Copy, Debug, Default)]
@@ -301,12 +300,15 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         added[b].store(true, Ordering::Release);
         Some(max)
     };
-    // On one thread the block swept after b is b − 1: its pair loop asks the kick state of
-    // b − 1 into L2 as it goes ([`forces::Ahead`]). (On two threads the next block is often the
-    // other core's, whose lines this would pull over: 5–40 % slower steps, measured.)
+    // An owner sweeps b − 1 after b (`next` when b − 1 is still its own): b's pair loop asks
+    // the kick state of b − 1 into L2 as it goes ([`forces::Ahead`]; when, module doc).
     let threads = rayon::current_num_threads().min(blocks);
-    let kick_state = |b: usize| -> Ahead {
-        if threads > 1 || n < forces::PREFETCH_FROM || b == 0 {
+    let ahead_from = match threads {
+        1 => forces::PREFETCH_FROM,
+        _ => AHEAD_ON_THREADS_FROM,
+    };
+    let kick_state = |b: usize, next: bool| -> Ahead {
+        if !next || n < ahead_from || b == 0 {
             return Ahead::default();
         }
         let shared: Shared = shared; // the whole struct (Sync), not its fields
@@ -329,7 +331,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     };
     // 4a. Block b's pairs, once the blocks they reach have drifted; returns whether a pair was
     // flagged, the largest |v|² of the blocks it drifted and the block's largest |F|².
-    let pair_loop = |b: usize| -> (bool, f64, f64) {
+    let pair_loop = |b: usize, next: bool| -> (bool, f64, f64) {
         let shared: Shared = shared;
         let part: PairPart<'_> = parts[b]
             .lock()
@@ -355,7 +357,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
                 radius: &radius[lo..end],
             };
             let block = Block {
-                ahead: kick_state(b),
+                ahead: kick_state(b, next),
                 first: lo,
                 pairs: part.pairs,
                 history: part.history,
@@ -381,34 +383,32 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         debug_assert!(published, "every block is finished once");
         (flagged, max_speed2, own_max)
     };
-    // One range of consecutive blocks per thread, or none beyond RANGES_UP_TO (module doc).
-    let ranges = if n > RANGES_UP_TO {
-        Vec::new()
-    } else {
-        ranges(block_start, n, threads)
-    };
+    // One range of consecutive blocks per thread (module doc).
+    let ranges = ranges(block_start, n, threads);
     // The blocks of each range not yet claimed for their pairs: its owner takes them from the
     // top down, a thread that has run out of ranges from the bottom up (a thief's pair loop
     // drifts the blocks above it that no one has claimed yet).
     let unclaimed: Vec<Mutex<(usize, usize)>> = ranges.iter().map(|&r| Mutex::new(r)).collect();
-    let take = |r: usize, from_top: bool| -> Option<usize> {
+    // Returns the block and, for the owner, whether the block below is still its own to take.
+    let take = |r: usize, from_top: bool| -> Option<(usize, bool)> {
         let mut left = unclaimed[r].lock().unwrap_or_else(|e| e.into_inner());
         if left.0 >= left.1 {
             return None;
         }
         Some(if from_top {
             left.1 -= 1;
-            left.1
+            (left.1, left.0 < left.1)
         } else {
             left.0 += 1;
-            left.0 - 1
+            (left.0 - 1, false)
         })
     };
-    // Block b: drift (unless done), pairs, then the lists due now, from the highest block down
-    // (a list may be due only once those above it are in).
-    let run_block = |b: usize, out: &mut SweepOutcome, pending: &mut Vec<usize>| {
+    // Block b: drift (unless done), pairs (`next`: b − 1 follows on this thread), then the
+    // lists due now, from the highest block down (a list may be due only once those above it
+    // are in).
+    let run_block = |(b, next): (usize, bool), out: &mut SweepOutcome, pending: &mut Vec<usize>| {
         let own_speed2 = ensure_drifted(b);
-        let (flagged, speed2, force2) = pair_loop(b);
+        let (flagged, speed2, force2) = pair_loop(b, next);
         *out = out.merge(SweepOutcome {
             flagged,
             max_speed2: own_speed2.max(speed2),
@@ -424,23 +424,10 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             None => true,
         });
     };
-    let (next_range, next_block) = (
-        AtomicIsize::new(ranges.len() as isize),
-        AtomicIsize::new(blocks as isize),
-    );
+    let next_range = AtomicIsize::new(ranges.len() as isize);
     let worker = || {
         let mut out = SweepOutcome::default();
         let mut pending: Vec<usize> = Vec::new();
-        if n > RANGES_UP_TO {
-            // Block by block, from the top down, by whichever thread comes next.
-            loop {
-                let b = next_block.fetch_sub(1, Ordering::Relaxed) - 1;
-                if b < 0 {
-                    return out;
-                }
-                run_block(b as usize, &mut out, &mut pending);
-            }
-        }
         // Own ranges, from the top one down: first the blocks the ranges below reach, so that
         // their pair loops need not wait, then every block from the top down.
         loop {
@@ -453,14 +440,14 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             for c in lo..=reached.min(hi - 1) {
                 out.max_speed2 = out.max_speed2.max(ensure_drifted(c));
             }
-            while let Some(b) = take(r as usize, true) {
-                run_block(b, &mut out, &mut pending);
+            while let Some(block) = take(r as usize, true) {
+                run_block(block, &mut out, &mut pending);
             }
         }
         // Then the bottoms of the others' ranges.
         for r in (0..ranges.len()).rev() {
-            while let Some(b) = take(r, false) {
-                run_block(b, &mut out, &mut pending);
+            while let Some(block) = take(r, false) {
+                run_block(block, &mut out, &mut pending);
             }
         }
         out

@@ -51,9 +51,10 @@ pub(crate) const PREFETCH_FROM: usize = 20_000;
 
 /// Address ranges (start, end in bytes) that the AVX-512 pair loop asks into L2 as it goes, a
 /// few lines per group of pairs, spread over the whole block. [`crate::block_pass`] gives it the
-/// next block's kick state on one thread, so that the kick that follows finds its lines there
-/// instead of waiting for them (−9 to −11 % at 10⁶ disks, −0.3 to −1.7 % at 5·10⁴: `benches/ab.sh`
-/// with `--n 50000,1000000 --threads 1 --repeat 3`, 8 of 8 pairs faster at 10⁶). Empty ranges
+/// kick state of the block the same thread sweeps next, so that the kick that follows finds its
+/// lines there instead of waiting for them (one thread: −9 to −11 % at 10⁶ disks, −0.3 to −1.7 %
+/// at 5·10⁴, `benches/ab.sh` with `--n 50000,1000000 --threads 1 --repeat 3`, 8 of 8 pairs
+/// faster at 10⁶; two threads: [`crate::block_pass::AHEAD_ON_THREADS_FROM`]). Empty ranges
 /// ask for nothing. A prefetch reads nothing, so the addresses need only be computed, never
 /// valid.
 #[derive(Clone, Copy, Debug, Default)]

@@ -286,14 +286,14 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
 }
 
 #[test]
-fn a_world_too_large_for_ranges_gives_bit_identical_results_on_any_thread_count() {
-    // Beyond `RANGES_UP_TO` disks the sweep hands out single blocks to whichever thread is
-    // free instead of ranges (`block_pass`): the same results, bit for bit, on any number of
-    // threads (four on two cores: threads preempted mid-sweep) and as single steps, which do
-    // not sweep.
-    let n = dem::block_pass::RANGES_UP_TO + 20_000;
+fn a_world_where_every_thread_prefetches_its_next_block_gives_bit_identical_results() {
+    // From `AHEAD_ON_THREADS_FROM` disks every owner thread's pair loop asks its next block's
+    // kick state into L2 while thieves take blocks from the bottom of its range (`block_pass`):
+    // the same results, bit for bit, on any number of threads (four on two cores: threads
+    // preempted mid-sweep) and as single steps, which do not sweep.
+    let n = dem::block_pass::AHEAD_ON_THREADS_FROM + 20_000;
     let mut w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingCohesionFriction);
-    assert!(w.particles.len() > dem::block_pass::RANGES_UP_TO);
+    assert!(w.particles.len() > dem::block_pass::AHEAD_ON_THREADS_FROM);
     stir(&mut w, 9);
     let steps = 60;
     let (runs, single) = runs_and_single_steps(&w, steps, [1, 2, 4]);
