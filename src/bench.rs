@@ -201,7 +201,7 @@ fn read_cache(path: &std::path::Path) -> Option<(Particles, DVec2)> {
     Some((p, DVec2::new(head[0], head[1])))
 }
 
-fn write_cache(path: &std::path::Path, p: &Particles, size: DVec2) {
+fn packing_text(p: &Particles, size: DVec2) -> String {
     let mut s = format!("{:e},{:e}\n", size.x, size.y);
     for i in 0..p.len() {
         s += &format!(
@@ -209,10 +209,29 @@ fn write_cache(path: &std::path::Path, p: &Particles, size: DVec2) {
             p.pos[i].x, p.pos[i].y, p.radius[i], p.mass[i]
         );
     }
+    s
+}
+
+fn write_cache(path: &std::path::Path, p: &Particles, size: DVec2) {
+    let s = packing_text(p, size);
     let tmp = path.with_extension("tmp");
     if std::fs::write(&tmp, s).is_ok() {
         let _ = std::fs::rename(tmp, path);
     }
+}
+
+/// Writes the jammed packing of `n` disks that [`bench_world`] steps (tiles included) to `path`:
+/// a first line `width,height` (m), then one line `x,y,radius,mass` (m, m, m, kg) per disk. The
+/// LAMMPS comparison (`benches/lammps/compare.py`) reads it, so both codes run the same disks.
+pub fn write_packing(n: usize, path: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let (p, size) = jammed_packing(n, 1);
+    std::fs::write(path, packing_text(&p, size)).with_context(|| {
+        format!(
+            "could not write the packing to {} (--packing-out): give a path in a writable folder",
+            path.display()
+        )
+    })
 }
 
 /// The benchmark world: the jammed packing of `n` disks between fixed walls, with `law`.

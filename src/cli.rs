@@ -150,6 +150,10 @@ pub enum Command {
         /// changes the speed only, never a result).
         #[arg(long, value_enum)]
         pair_loop: Option<crate::forces::Encoding>,
+        /// Also write the packing that is timed (one --n) to FILE: `width,height`, then
+        /// `x,y,radius,mass` per disk, SI (what `benches/lammps/compare.py` gives LAMMPS).
+        #[arg(long, value_name = "FILE")]
+        packing_out: Option<PathBuf>,
     },
 }
 
@@ -367,8 +371,18 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             record_every,
             repeat,
             pair_loop,
+            packing_out,
         } => {
             use crate::forces::Encoding;
+            if let Some(path) = &packing_out {
+                let [n] = n[..] else {
+                    anyhow::bail!(
+                        "--packing-out writes one packing: give one --n (got {})",
+                        n.len()
+                    );
+                };
+                crate::bench::write_packing(n, path)?;
+            }
             Encoding::limit(pair_loop.unwrap_or(Encoding::Avx512));
             eprintln!("pair loop: {:?}", Encoding::current());
             run_bench(&n, &threads, steps, &law, record_every, repeat)?;

@@ -281,6 +281,61 @@ fn an_unknown_law_is_refused() {
 }
 
 #[test]
+fn the_packing_written_for_lammps_is_the_packing_the_bench_steps() {
+    // `dem bench --packing-out` writes what `benches/lammps/compare.py` gives LAMMPS: the box and
+    // every disk of the world `dem bench` times (tiled above 4000 disks), every value exact.
+    let n = 12_000;
+    let path = scratch("packing").join("packing.csv");
+    dem::bench::write_packing(n, &path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    let parse = |l: &str| -> Vec<f64> { l.split(',').map(|v| v.parse().unwrap()).collect() };
+    let size = parse(lines.next().unwrap());
+    let mut written: Vec<[u64; 4]> = lines
+        .map(|l| {
+            let v = parse(l);
+            [v[0], v[1], v[2], v[3]].map(f64::to_bits)
+        })
+        .collect();
+    let w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingFriction);
+    let p = &w.particles;
+    let mut stepped: Vec<[u64; 4]> = (0..p.len())
+        .map(|i| [p.pos[i].x, p.pos[i].y, p.radius[i], p.mass[i]].map(f64::to_bits))
+        .collect();
+    written.sort_unstable();
+    stepped.sort_unstable();
+    assert_eq!(written.len(), p.len(), "one line per disk");
+    assert!(written == stepped, "the same disks, bit for bit");
+    // The box: the walls of the bench world at x = 0, width and y = 0, height.
+    let right = w
+        .walls
+        .iter()
+        .map(|wall| wall.point().x)
+        .fold(0.0, f64::max);
+    let top = w
+        .walls
+        .iter()
+        .map(|wall| wall.point().y)
+        .fold(0.0, f64::max);
+    assert_eq!([size[0], size[1]], [right, top], "the box is the walls'");
+}
+
+#[test]
+fn a_packing_out_with_several_sizes_is_refused() {
+    let out = dem()
+        .args(["bench", "--n", "1950,50000", "--packing-out"])
+        .arg(scratch("packing-two").join("p.csv"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "refused");
+    let err = stderr(&out);
+    assert!(
+        err.contains("give one --n") && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+#[test]
 fn a_recording_queue_of_no_frames_is_refused() {
     refused(
         "queue",

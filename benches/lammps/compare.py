@@ -8,11 +8,11 @@ fix nve/sphere disc, enforce2d, granular walls, dt = 2e-7 s), runs LAMMPS (`lmp`
 `lammps` package) if it is installed, and prints both costs in ns per particle-step and their
 ratio. The two programs are run in turns, --repeat times each, and the fastest run of each is
 compared (on a shared machine the fastest run is the least disturbed; the medians are printed
-too). N above 4000 tiles the cached packing as `dem bench` does.
+too). The packing LAMMPS gets is the one `dem bench` times, tiles included (N above 4000),
+written by dem itself (`dem bench --packing-out FILE`).
 Usage: benches/lammps/compare.py [--n 1950] [--steps 20000] [--repeat 3] [--dem PATH]
 """
 import argparse
-import math
 import os
 import re
 import shutil
@@ -41,21 +41,16 @@ def dem_ns(law, steps=None):
 
 
 LAWS = ("linear-friction", "luding-friction")
-dem_ns(LAWS[0], steps=100)  # makes and caches the packing (a short run is enough)
-
-# The packing as `dem bench` builds it: one compressed tile, or k x k copies of a smaller one.
-k = 1 if args.n <= 4000 else math.ceil(math.sqrt(args.n / 2000))
-tile_n = args.n if k == 1 else math.floor(args.n / (k * k) + 0.5)  # Rust's round (half away)
-cache = os.path.join(tempfile.gettempdir(), f"dem-bench-packing-{tile_n}-1-v5.csv")
-if not os.path.exists(cache):
-    sys.exit(f"the packing cache {cache} is missing (dem bench should have written it)")
-lines = open(cache).read().split()
-tx, ty = map(float, lines[0].split(","))
-tile = [tuple(map(float, l.split(","))) for l in lines[1:]]
-disks = [(x + a * tx, y + b * ty, r, m) for b in range(k) for a in range(k) for (x, y, r, m) in tile]
-lx, ly = k * tx, k * ty
-
 work = tempfile.mkdtemp(prefix="dem-lammps-")
+# The packing exactly as `dem bench` times it (tiles included), written by dem itself, so that
+# LAMMPS runs the same disks (a short run is enough to make it).
+packing = os.path.join(work, "packing.csv")
+subprocess.run([dem, "bench", "--n", str(args.n), "--threads", "1", "--steps", "100", "--repeat", "1",
+                "--law", LAWS[0], "--packing-out", packing], capture_output=True, text=True, check=True)
+lines = open(packing).read().split()
+lx, ly = map(float, lines[0].split(","))
+disks = [tuple(map(float, l.split(","))) for l in lines[1:]]
+
 with open(os.path.join(work, "packing.data"), "w") as f:
     f.write(f"dem packing, {len(disks)} disks\n\n{len(disks)} atoms\n1 atom types\n\n")
     f.write(f"0 {lx!r} xlo xhi\n0 {ly!r} ylo yhi\n-0.0015 0.0015 zlo zhi\n\nAtoms # sphere\n\n")
