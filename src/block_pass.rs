@@ -454,6 +454,8 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     };
     let out = if threads <= 1 {
         worker()
+    } else if let Some(out) = crate::team::run_on_team(&worker, SweepOutcome::merge, threads) {
+        out
     } else {
         (0..threads)
             .into_par_iter()

@@ -51,6 +51,7 @@ pub mod scenario;
 pub mod session;
 pub mod study;
 pub mod sweep;
+pub mod team;
 pub mod timestep;
 #[cfg(feature = "viewer")]
 pub mod ui;

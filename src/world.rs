@@ -369,10 +369,20 @@ impl World {
     /// run as one sweep, block by block ([`crate::block_pass`]; counted in
     /// [`World::swept_steps`]).
     pub fn run(&mut self, steps: u64) -> Result<(), Diagnosis> {
-        for k in 0..steps {
-            self.advance(k > 0, k + 1 < steps)?;
-        }
-        Ok(())
+        // On several threads the sweeps' other workers are helpers that stay awake between
+        // steps ([`crate::team`]): one per thread beyond this one, at most one per block (as
+        // many workers as the sweep uses); a run of a few steps is left to rayon.
+        let blocks = self.particles.len().div_ceil(forces::BLOCK);
+        let helpers = match steps >= 8 && self.sweeps() {
+            true => rayon::current_num_threads().min(blocks).saturating_sub(1),
+            false => 0,
+        };
+        crate::team::with_team(helpers, || {
+            for k in 0..steps {
+                self.advance(k > 0, k + 1 < steps)?;
+            }
+            Ok(())
+        })
     }
 
     /// Gives wall `k` a new control from now on, starting from where the wall is (a change at a

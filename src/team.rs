@@ -1,0 +1,190 @@
+//! Helper threads that stay awake between a run's sweeps.
+//!
+//! Between two sweeps the main thread does the serial part of a step (walls, checks), and
+//! rayon's idle worker goes to sleep after a few dozen rounds; the next sweep then wakes it
+//! through the kernel. Measured with rayon-core patched to spin longer, one binary switching
+//! by an environment variable, two-thread runs in turns (2026-12-15): the wake-ups cost steps
+//! 3.5 % at 5·10⁴ disks, 5 % at 10⁵, 4 % at 10⁶. Rayon has no setting for it, so for the length
+//! of [`crate::world::World::run`] the sweep's other workers are threads of this team, which
+//! spin (yielding the core) until the main thread publishes the next sweep. Against rayon's
+//! workers, one binary switching by an environment variable, `dem bench --n N --threads 2
+//! --repeat 3` in turns (2026-12-15, 23:22–23:30 UTC, every team run faster than every rayon
+//! run at each size): 10⁴ disks −16 % (medians 15.3 against 18.1 ns), 5·10⁴ −9 % (14.6 against
+//! 16.1), 10⁵ −10 % (14.4 against 16.1), 10⁶ −7 % (17.9 against 19.1). Rayon still runs the
+//! parallel passes of the other steps (neighbour rebuilds), with the helpers yielding to it.
+//!
+//! The team changes who runs a worker, not what it does: results are the same bit for bit
+//! (the sweep is bit-identical for any thread count and any interleaving).
+
+use std::any::Any;
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// A sweep's worker, as the team runs it.
+type Job<'a, R> = &'a (dyn Fn() -> R + Sync);
+
+/// The job published for the current epoch, its lifetime erased: [`Team::run`] does not return
+/// (nor unwind) before every helper has finished with it.
+#[derive(Clone, Copy)]
+struct Published(*const (dyn Fn() -> crate::block_pass::SweepOutcome + Sync));
+// SAFETY: the pointee is Sync, and it outlives every use (see `Published`).
+unsafe impl Send for Published {}
+
+/// Helpers that run the published sweep worker once per epoch.
+pub struct Team {
+    helpers: usize,
+    epoch: AtomicU64,
+    done: AtomicUsize,
+    stop: AtomicBool,
+    job: Mutex<Option<Published>>,
+    results: Mutex<Vec<crate::block_pass::SweepOutcome>>,
+    panic: Mutex<Option<Box<dyn Any + Send>>>,
+}
+
+thread_local! {
+    /// The team of the run on this thread, if any.
+    static CURRENT: Cell<Option<*const Team>> = const { Cell::new(None) };
+}
+
+/// Runs `f` with `helpers` helper threads awake for the sweeps it does on this thread.
+pub fn with_team<T>(helpers: usize, f: impl FnOnce() -> T) -> T {
+    if helpers == 0 {
+        return f();
+    }
+    let team = Team {
+        helpers,
+        epoch: AtomicU64::new(0),
+        done: AtomicUsize::new(0),
+        stop: AtomicBool::new(false),
+        job: Mutex::new(None),
+        results: Mutex::new(Vec::new()),
+        panic: Mutex::new(None),
+    };
+    std::thread::scope(|s| {
+        for _ in 0..helpers {
+            s.spawn(|| team.serve());
+        }
+        // Stops the helpers however `f` ends (a panic included), so the scope can join them.
+        struct Stop<'a>(&'a Team);
+        impl Drop for Stop<'_> {
+            fn drop(&mut self) {
+                self.0.stop.store(true, Ordering::Release);
+                CURRENT.with(|c| c.set(None));
+            }
+        }
+        let _stop = Stop(&team);
+        CURRENT.with(|c| c.set(Some(&team as *const Team)));
+        f()
+    })
+}
+
+/// Runs `job` on this thread and on every helper of the current team, merging the results with
+/// `merge`; `None` when this thread has no team (the caller runs its workers otherwise).
+pub fn run_on_team(
+    job: Job<'_, crate::block_pass::SweepOutcome>,
+    merge: fn(
+        crate::block_pass::SweepOutcome,
+        crate::block_pass::SweepOutcome,
+    ) -> crate::block_pass::SweepOutcome,
+    participants: usize,
+) -> Option<crate::block_pass::SweepOutcome> {
+    let team = CURRENT.with(|c| c.get())?;
+    // SAFETY: the team lives until `with_team` returns, which clears CURRENT first.
+    let team = unsafe { &*team };
+    if team.helpers + 1 != participants {
+        return None;
+    }
+    Some(team.run(job, merge))
+}
+
+impl Team {
+    fn run(
+        &self,
+        job: Job<'_, crate::block_pass::SweepOutcome>,
+        merge: fn(
+            crate::block_pass::SweepOutcome,
+            crate::block_pass::SweepOutcome,
+        ) -> crate::block_pass::SweepOutcome,
+    ) -> crate::block_pass::SweepOutcome {
+        // SAFETY (the lifetime erased): this function waits below, also when `job` panics on
+        // this thread (the guard), until every helper has finished with the job.
+        let erased: Published = Published(unsafe {
+            std::mem::transmute::<
+                Job<'_, crate::block_pass::SweepOutcome>,
+                Job<'static, crate::block_pass::SweepOutcome>,
+            >(job)
+        });
+        *self.job.lock().unwrap_or_else(|e| e.into_inner()) = Some(erased);
+        self.done.store(0, Ordering::Relaxed);
+        self.epoch.fetch_add(1, Ordering::AcqRel);
+        struct WaitAll<'a>(&'a Team);
+        impl Drop for WaitAll<'_> {
+            fn drop(&mut self) {
+                let mut spins = 0u32;
+                while self.0.done.load(Ordering::Acquire) < self.0.helpers {
+                    backoff(&mut spins);
+                }
+            }
+        }
+        let wait = WaitAll(self);
+        let mine = job();
+        drop(wait);
+        if let Some(p) = self.panic.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            std::panic::resume_unwind(p);
+        }
+        let mut results = self.results.lock().unwrap_or_else(|e| e.into_inner());
+        results.drain(..).fold(mine, merge)
+    }
+
+    /// A helper's loop: wait for a new epoch (or the stop), run its job, report.
+    fn serve(&self) {
+        let mut seen = 0;
+        loop {
+            let mut spins = 0u32;
+            loop {
+                let e = self.epoch.load(Ordering::Acquire);
+                if e != seen {
+                    seen = e;
+                    break;
+                }
+                if self.stop.load(Ordering::Acquire) {
+                    return;
+                }
+                backoff(&mut spins);
+            }
+            let job = self
+                .job
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("a job is published before its epoch");
+            // SAFETY: the publisher waits for this helper's report before the job ends (`run`).
+            let out =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe { (*job.0)() }));
+            match out {
+                Ok(o) => self
+                    .results
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(o),
+                Err(p) => {
+                    self.panic
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .get_or_insert(p);
+                }
+            }
+            self.done.fetch_add(1, Ordering::AcqRel);
+        }
+    }
+}
+
+/// Spin a little, then yield the core (a helper waits through a step's serial part).
+fn backoff(spins: &mut u32) {
+    if *spins < 64 {
+        std::hint::spin_loop();
+        *spins += 1;
+    } else {
+        std::thread::yield_now();
+    }
+}
