@@ -354,3 +354,59 @@ fn runs_and_single_steps<const K: usize>(
         .unwrap();
     (runs, single)
 }
+
+fn merge_outcomes(
+    a: dem::block_pass::SweepOutcome,
+    b: dem::block_pass::SweepOutcome,
+) -> dem::block_pass::SweepOutcome {
+    dem::block_pass::SweepOutcome {
+        flagged: a.flagged || b.flagged,
+        max_speed2: a.max_speed2 + b.max_speed2,
+        max_force2: a.max_force2.max(b.max_force2),
+    }
+}
+
+#[test]
+fn a_team_runs_each_published_sweep_on_every_helper_once() {
+    // `team`: the caller and its three helpers each run every published job once; the four
+    // results come back merged (summed here, so a lost or doubled run shows).
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let calls = AtomicUsize::new(0);
+    let job = || {
+        calls.fetch_add(1, Ordering::Relaxed);
+        dem::block_pass::SweepOutcome {
+            max_speed2: 1.0,
+            ..Default::default()
+        }
+    };
+    let sums = dem::team::with_team(3, || {
+        (0..50)
+            .map(|_| dem::team::run_on_team(&job, merge_outcomes, 4).map(|o| o.max_speed2))
+            .collect::<Vec<_>>()
+    });
+    assert!(sums.iter().all(|&s| s == Some(4.0)), "{sums:?}");
+    assert_eq!(calls.load(Ordering::Relaxed), 200);
+    // Without a team, or with a team of another size, the caller is told to run them itself.
+    assert!(dem::team::run_on_team(&job, merge_outcomes, 4).is_none());
+    assert!(dem::team::with_team(1, || dem::team::run_on_team(&job, merge_outcomes, 4)).is_none());
+}
+
+#[test]
+fn a_panic_on_a_helper_reaches_the_caller_and_ends_the_run() {
+    let main = std::thread::current().id();
+    let job = || {
+        if std::thread::current().id() != main {
+            panic!("a helper's sweep failed");
+        }
+        dem::block_pass::SweepOutcome::default()
+    };
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        dem::team::with_team(1, || dem::team::run_on_team(&job, merge_outcomes, 2))
+    }));
+    let message = caught
+        .expect_err("the helper's panic is raised on the caller")
+        .downcast::<&str>()
+        .map(|m| m.to_string())
+        .unwrap_or_default();
+    assert_eq!(message, "a helper's sweep failed");
+}
