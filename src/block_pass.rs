@@ -308,7 +308,8 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         _ => AHEAD_ON_THREADS_FROM,
     };
     let kick_state = |b: usize, next: bool| -> Ahead {
-        if !next || n < ahead_from || b == 0 {
+        // (`next` means b − 1 is this thread's to take, so b > 0.)
+        if !next || n < ahead_from {
             return Ahead::default();
         }
         let shared: Shared = shared; // the whole struct (Sync), not its fields

@@ -21,13 +21,17 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+use crate::block_pass::SweepOutcome;
+
 /// A sweep's worker, as the team runs it.
-type Job<'a, R> = &'a (dyn Fn() -> R + Sync);
+type Job<'a> = &'a (dyn Fn() -> SweepOutcome + Sync);
+/// How the workers' outcomes combine.
+type Merge = fn(SweepOutcome, SweepOutcome) -> SweepOutcome;
 
 /// The job published for the current epoch, its lifetime erased: [`Team::run`] does not return
 /// (nor unwind) before every helper has finished with it.
 #[derive(Clone, Copy)]
-struct Published(*const (dyn Fn() -> crate::block_pass::SweepOutcome + Sync));
+struct Published(*const (dyn Fn() -> SweepOutcome + Sync));
 // SAFETY: the pointee is Sync, and it outlives every use (see `Published`).
 unsafe impl Send for Published {}
 
@@ -38,7 +42,7 @@ pub struct Team {
     done: AtomicUsize,
     stop: AtomicBool,
     job: Mutex<Option<Published>>,
-    results: Mutex<Vec<crate::block_pass::SweepOutcome>>,
+    results: Mutex<Vec<SweepOutcome>>,
     panic: Mutex<Option<Box<dyn Any + Send>>>,
 }
 
@@ -81,14 +85,7 @@ pub fn with_team<T>(helpers: usize, f: impl FnOnce() -> T) -> T {
 
 /// Runs `job` on this thread and on every helper of the current team, merging the results with
 /// `merge`; `None` when this thread has no team (the caller runs its workers otherwise).
-pub fn run_on_team(
-    job: Job<'_, crate::block_pass::SweepOutcome>,
-    merge: fn(
-        crate::block_pass::SweepOutcome,
-        crate::block_pass::SweepOutcome,
-    ) -> crate::block_pass::SweepOutcome,
-    participants: usize,
-) -> Option<crate::block_pass::SweepOutcome> {
+pub fn run_on_team(job: Job<'_>, merge: Merge, participants: usize) -> Option<SweepOutcome> {
     let team = CURRENT.with(|c| c.get())?;
     // SAFETY: the team lives until `with_team` returns, which clears CURRENT first.
     let team = unsafe { &*team };
@@ -99,22 +96,11 @@ pub fn run_on_team(
 }
 
 impl Team {
-    fn run(
-        &self,
-        job: Job<'_, crate::block_pass::SweepOutcome>,
-        merge: fn(
-            crate::block_pass::SweepOutcome,
-            crate::block_pass::SweepOutcome,
-        ) -> crate::block_pass::SweepOutcome,
-    ) -> crate::block_pass::SweepOutcome {
+    fn run(&self, job: Job<'_>, merge: Merge) -> SweepOutcome {
         // SAFETY (the lifetime erased): this function waits below, also when `job` panics on
         // this thread (the guard), until every helper has finished with the job.
-        let erased: Published = Published(unsafe {
-            std::mem::transmute::<
-                Job<'_, crate::block_pass::SweepOutcome>,
-                Job<'static, crate::block_pass::SweepOutcome>,
-            >(job)
-        });
+        let erased: Published =
+            Published(unsafe { std::mem::transmute::<Job<'_>, Job<'static>>(job) });
         *self.job.lock().unwrap_or_else(|e| e.into_inner()) = Some(erased);
         self.done.store(0, Ordering::Relaxed);
         self.epoch.fetch_add(1, Ordering::AcqRel);

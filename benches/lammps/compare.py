@@ -33,9 +33,9 @@ if not os.path.exists(dem):
     sys.exit(f"no dem binary at {dem}: build it with `cargo build --release` or pass --dem")
 
 
-def dem_ns(law, steps=None):
+def dem_ns(law, steps=None, extra=()):
     out = subprocess.run([dem, "bench", "--n", str(args.n), "--threads", "1", "--steps", str(steps or args.steps),
-                          "--repeat", "1", "--law", law], capture_output=True, text=True, check=True).stdout
+                          "--repeat", "1", "--law", law, *extra], capture_output=True, text=True, check=True).stdout
     row = out.strip().splitlines()[-1].split()
     return float(row[4])
 
@@ -45,8 +45,7 @@ work = tempfile.mkdtemp(prefix="dem-lammps-")
 # The packing exactly as `dem bench` times it (tiles included), written by dem itself, so that
 # LAMMPS runs the same disks (a short run is enough to make it).
 packing = os.path.join(work, "packing.csv")
-subprocess.run([dem, "bench", "--n", str(args.n), "--threads", "1", "--steps", "100", "--repeat", "1",
-                "--law", LAWS[0], "--packing-out", packing], capture_output=True, text=True, check=True)
+dem_ns(LAWS[0], steps=100, extra=("--packing-out", packing))
 lines = open(packing).read().split()
 lx, ly = map(float, lines[0].split(","))
 disks = [tuple(map(float, l.split(","))) for l in lines[1:]]
