@@ -1,6 +1,7 @@
-//! Stages 1, 2 and 4a of a step in one sweep over the particles: block by block, the first half
-//! kick and the drift of the block's particles, then at once the block's pair loop, while its
-//! particles are still in the cache.
+//! Stages 1, 2, 4a and 4b of a step in one sweep over the particles: block by block, the first half
+//! kick and the drift of the block's particles, then at once their contacts with the walls
+//! ([`crate::wall_contacts`]) and the block's pair loop, while its particles are still in the
+//! cache.
 //!
 //! Run separately, the kick–drift pass and the pair loop each bring every particle's state in
 //! from memory; beyond the caches (10⁵ disks and more) the pair loop then waits for lines its j
@@ -59,6 +60,7 @@ use crate::forces::{
 };
 use crate::integrate::KickArgs;
 use crate::particles::Particles;
+use crate::wall_contacts::{self, BlockState, WallPart, WallSide, WallSum};
 
 /// From this many particles on, every owner thread's pair loop asks its next block's kick state
 /// into L2 ([`crate::forces::Ahead`]; on one thread from [`crate::forces::PREFETCH_FROM`]).
@@ -77,9 +79,9 @@ pub struct SweepOutcome {
     pub flagged: bool,
     /// The largest |v(t+Δt/2)|² after the kicks, m²/s² (as [`crate::integrate::kick_drift`]).
     pub max_speed2: f64,
-    /// The largest |F|² over the particles' forces after their own block's pairs and the
-    /// deferred shares, N² (NaN ignored, as in `max_speed2`): wall forces and gravity are still
-    /// to come, so the caller takes those into its bound.
+    /// The largest |F|² over the particles' forces after their walls' contacts, their own
+    /// block's pairs and the deferred shares, N² (NaN ignored, as in `max_speed2`): gravity is
+    /// still to come, so the caller takes it into its bound.
     pub max_force2: f64,
 }
 
@@ -166,14 +168,25 @@ pub struct SweepArgs<'a, N, T> {
     pub kicks: u32,
 }
 
-/// Stages 1, 2 and 4a for all particles, block by block (module doc): kick and drift, then the
-/// pair forces added into the forces and torques the kick cleared, then the deferred shares.
-/// `reach` is the pair list's [`crate::neighbours::PairList::block_reach`].
+/// The walls' share of a sweep: each wall as the step sees it, every block's candidates of each
+/// wall ([`wall_contacts::split_by_block`]), and the blocks' sums, `sides.len()` per block
+/// (written by the sweep; [`wall_contacts::finish`] takes them into the walls).
+pub struct SweepWalls<'a> {
+    pub sides: &'a [WallSide],
+    pub parts: Vec<Vec<WallPart<'a>>>,
+    pub sums: &'a mut [WallSum],
+}
+
+/// Stages 1, 2, 4a and 4b for all particles, block by block (module doc): kick and drift, the
+/// walls' contacts and then the pair forces added into the forces and torques the kick cleared,
+/// then the deferred shares. `reach` is the pair list's
+/// [`crate::neighbours::PairList::block_reach`].
 pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     args: SweepArgs<'_, N, T>,
     p: &mut Particles,
     arrays: PairArrays<'_>,
     reach: &[usize],
+    walls: SweepWalls<'_>,
     scratch: &mut forces::Scratch,
 ) -> SweepOutcome {
     let n = p.len();
@@ -191,6 +204,16 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     let parts: Vec<_> = forces::split_pairs(arrays, deferred)
         .map(|part| Mutex::new(Some(part)))
         .collect();
+    // Every block's share of the walls' candidates and its sums, claimed with its pairs (none
+    // without walls).
+    let (sides, nw) = (walls.sides, walls.sides.len());
+    let wall_jobs: Vec<_> = match nw {
+        0 => Vec::new(),
+        _ => (walls.parts.into_iter())
+            .zip(walls.sums.chunks_mut(nw))
+            .map(|job| Mutex::new(Some(job)))
+            .collect(),
+    };
     let Particles {
         pos,
         vel,
@@ -272,7 +295,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             0.0
         }
     };
-    // 4a'. The deferred lists. Into a particle of block c go first c's own pairs, then the
+    // 4b'. The deferred lists. Into a particle of block c go first c's own pairs, then the
     // shares of the lists that reach it from the highest source block down (the fixed order of
     // [`crate::forces`]). So list b may go in once the blocks it reaches (b + 1..=last(b)) have
     // finished their own pairs and the lists between (b + 1..last(b)), the only ones that can
@@ -330,7 +353,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             of(spin(inv_inertia.as_ptr() as usize), 8),
         ])
     };
-    // 4a. Block b's pairs, once the blocks they reach have drifted; returns whether a pair was
+    // 4b. Block b's pairs, once the blocks they reach have drifted; returns whether a pair was
     // flagged, the largest |v|² of the blocks it drifted and the block's largest |F|².
     let pair_loop = |b: usize, next: bool| -> (bool, f64, f64) {
         let shared: Shared = shared;
@@ -341,6 +364,30 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             .expect("every block's pairs are claimed once");
         let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
         let m = hi - lo;
+        // 4a. The block's wall contacts first (its particles have drifted: `run_block`).
+        if let Some(job) = wall_jobs.get(b) {
+            let (mut walls, sums) = (job.lock().unwrap_or_else(|e| e.into_inner()))
+                .take()
+                .expect("every block's wall contacts are claimed once");
+            if !walls.is_empty() {
+                // SAFETY: block b has drifted in this sweep (its flag was acquired before this
+                // pair loop), so nobody writes its positions, velocities or spins again; its
+                // forces and torques are written only by this thread until its list is
+                // published below; the slices end at the block's end.
+                let mut state = unsafe {
+                    BlockState {
+                        first: lo,
+                        pos: std::slice::from_raw_parts(shared.pos.add(lo), m),
+                        vel: std::slice::from_raw_parts(shared.vel.add(lo), m),
+                        omega: std::slice::from_raw_parts(shared.omega.add(lo), m),
+                        radius: &radius[lo..hi],
+                        force: std::slice::from_raw_parts_mut(shared.force.add(lo), m),
+                        torque: std::slice::from_raw_parts_mut(shared.torque.add(lo), m),
+                    }
+                };
+                wall_contacts::block_contacts(sides, &mut walls, &mut state, args.dt, sums);
+            }
+        }
         let top = last(b);
         let max_speed2 = (b + 1..=top).map(ensure_drifted).fold(0.0, f64::max);
         let end = ((top + 1) * BLOCK).min(n);
@@ -464,7 +511,7 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
             .reduce(SweepOutcome::default, SweepOutcome::merge)
     };
     drop(parts);
-    // 4a'. The lists still due (those that reach the bottom of a range above their own), in
+    // 4b'. The lists still due (those that reach the bottom of a range above their own), in
     // the fixed order, from the highest block down.
     let mut deferred_max = 0.0f64;
     for b in (0..blocks).rev() {

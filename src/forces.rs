@@ -1,5 +1,6 @@
 //! Stage 4 of the step: contact forces. The pair loop runs over blocks of particles, in parallel,
-//! with a summation order that does not depend on the number of threads; then the walls.
+//! with a summation order that does not depend on the number of threads. (The walls' contacts,
+//! added before the pairs, are [`crate::wall_contacts`].)
 //!
 //! # The pair loop and its fixed order of additions
 //! Particles are split into blocks of [`BLOCK`] consecutive indices; the pairs (sorted by i) of
@@ -9,7 +10,7 @@
 //! sequential pass adds the deferred lists after the loop, from the last block's list down to
 //! the first's. So every particle's force is the same sequence of additions — its own block's
 //! pairs in pair order, then the deferred shares by descending source block, each list in pair
-//! order — on one thread or many: results are bit-identical for any thread count. (Descending,
+//! order (after the particle's wall contacts, [`crate::wall_contacts`]) — on one thread or many: results are bit-identical for any thread count. (Descending,
 //! because [`crate::block_pass`] claims blocks from the last down: there a block's list can be
 //! added as soon as its pairs are done and the lists above it are in, while other blocks are
 //! still in their pair loops.) Blocks write disjoint slices of the force arrays, so no locks and no
@@ -33,11 +34,9 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::contact::{self, ContactHistory, NormalLaw, PackedHistory, TangentialLaw};
+use crate::contact::{self, NormalLaw, PackedHistory, TangentialLaw};
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::{M8, V8};
-use crate::particles::Particles;
-use crate::walls::Wall;
 
 /// Particles per block of the pair loop. Fixed (never derived from the thread count), so the
 /// order of additions is too. 2048 disks (≈ 130 kB of the state the loop reads) fit in L2.
@@ -820,69 +819,4 @@ pub fn worst_pair_overlap(pos: &[DVec2], radius: &[f64], pairs: &[[u32; 2]]) -> 
         }
     }
     worst
-}
-
-/// The contacts of wall `w` with the particles: forces into `p.force`/`p.torque`, the wall's
-/// force, virial and deepest overlap into `w`. Returns the largest |F|² of a particle it
-/// touched after its force was added, N² (NaN ignored).
-pub fn wall_forces<N: NormalLaw, T: TangentialLaw>(
-    normal: &N,
-    tangential: &T,
-    p: &mut Particles,
-    w: &mut Wall,
-    dt: f64,
-) -> f64 {
-    let mut max_force2 = 0.0f64;
-    let n = w.normal;
-    let v_wall = w.velocity * n;
-    let plane = w.origin.dot(n) + w.offset;
-    let mut total = DVec2::ZERO;
-    let mut virial = [0.0; 3];
-    let mut worst = (0.0, 0);
-    for (&c, h) in w.candidates.iter().zip(w.history.iter_mut()) {
-        let ci = c;
-        let c = c as usize;
-        let a = p.radius[c];
-        let dist = p.pos[c].dot(n) - plane;
-        let delta = a - dist;
-        if !(delta > 0.0) {
-            if delta.is_nan() {
-                worst = (f64::NAN, ci);
-            }
-            *h = ContactHistory::default();
-            continue;
-        }
-        if delta / a > worst.0 {
-            worst = (delta / a, ci);
-        }
-        // The wall as a body of infinite mass and radius: a12 = 2a, contact point on the wall.
-        let out = contact::resolve(
-            normal,
-            tangential,
-            delta,
-            n,
-            p.vel[c] - v_wall,
-            p.omega[c],
-            0.0,
-            dist,
-            0.0,
-            2.0 * a,
-            dt,
-            h,
-        );
-        p.force[c] += out.force;
-        max_force2 = max_force2.max(p.force[c].length_squared());
-        if T::ACTIVE {
-            p.torque[c] += out.torque_i;
-        }
-        total -= out.force;
-        let l = dist * n; // r_p − c
-        virial[0] += l.x * out.force.x;
-        virial[1] += l.y * out.force.y;
-        virial[2] += 0.5 * (l.x * out.force.y + l.y * out.force.x);
-    }
-    w.force = total;
-    w.virial = virial;
-    w.worst_overlap = worst;
-    max_force2
 }

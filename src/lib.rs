@@ -18,8 +18,9 @@
 //! # Pipeline
 //! The top-level modules are the stages of one time step, in the order [`world::World::step`]
 //! runs them: [`integrate`] (half kick and drift in one pass), [`walls`] (wall motion),
-//! [`neighbours`] (Verlet list on a cell grid, spatial order), [`forces`] (the pair loop in
-//! blocks with a fixed order of additions, wall contacts) using [`contact`] (the force law,
+//! [`neighbours`] (Verlet list on a cell grid, spatial order), [`wall_contacts`] and [`forces`]
+//! (the walls' contacts and the pair loop, in blocks with a fixed order of additions) using
+//! [`contact`] (the force law,
 //! history per pair), [`integrate`] again (second half kick) and [`diagnostics`] (blow-up
 //! detection). [`scenario`] reads and
 //! checks the TOML input, [`output`] writes CSV, [`timestep`] holds the analytic collision and
@@ -55,6 +56,7 @@ pub mod team;
 pub mod timestep;
 #[cfg(feature = "viewer")]
 pub mod ui;
+pub mod wall_contacts;
 pub mod walls;
 pub mod world;
 

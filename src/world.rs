@@ -10,6 +10,7 @@ use crate::forces::{self, PairState};
 use crate::integrate;
 use crate::neighbours::{self, PairList};
 use crate::particles::Particles;
+use crate::wall_contacts::{self, BlockState, WallSide, WallSum};
 use crate::walls::{self, Wall, WallControl};
 
 /// What one candidate pair did in the last step (zero when it does not touch), as
@@ -245,18 +246,19 @@ impl World {
         let kicks = if kick_pending { 2 } else { 1 };
         let sweeps = self.sweeps();
         let flagged = if sweeps && kick_pending && self.sweep_keeps_list(dt) {
-            // 1, 2 and 4a in one sweep, block by block (`block_pass`): when the drift cannot
+            // 1, 2, 4a and 4b in one sweep, block by block (`block_pass`): when the drift cannot
             // make the neighbour list stale, stage 3 has nothing to do before the forces.
             let out = self.sweep(dt, rotation, kicks, !defer_kick);
             self.swept_steps += 1;
             self.move_bound += out.max_speed2.sqrt() * dt;
             let stale = self.neighbours_stale();
             debug_assert!(!stale, "the sweep's bound ruled a rebuild out");
-            let wall_max = self.wall_and_body_forces();
-            // |F|/m ≤ max|F|·max(1/m) with gravity added after the forces were taken.
+            self.body_forces_and_wall_accelerations();
+            // |F|/m ≤ max|F|·max(1/m) with gravity added after the forces were taken (the
+            // sweep's largest |F| includes the walls' contacts, added before the pairs).
             let max_inv_mass = self.last_bounds.2;
             let g = self.settings.gravity.length();
-            let accel = out.max_force2.max(wall_max).sqrt() * max_inv_mass + g;
+            let accel = out.max_force2.sqrt() * max_inv_mass + g;
             self.last_bounds = (out.max_speed2, accel, max_inv_mass);
             if stale {
                 self.rebuild_neighbours();
@@ -271,7 +273,8 @@ impl World {
             if self.neighbours_stale() {
                 self.rebuild_neighbours();
             }
-            // 4. Forces at x(t+Δt) with the half-step velocities: contacts, walls, gravity.
+            // 4. Forces at x(t+Δt) with the half-step velocities: walls and pairs (the walls
+            //    after the pairs in a world of one block), gravity.
             let flagged = self.compute_forces(!defer_kick);
             // The bounds only a next step of this run that may sweep reads.
             self.last_bounds = if defer_kick && sweeps {
@@ -308,7 +311,7 @@ impl World {
         self.particles.len() > forces::BLOCK
     }
 
-    /// True when this step's drift cannot make the neighbour list stale, so stages 1, 2 and 4a
+    /// True when this step's drift cannot make the neighbour list stale, so stages 1, 2, 4a and 4b
     /// may run as one sweep: the list would be rebuilt when the running bound on the distance
     /// moved exceeds its limit ([`World::neighbours_stale`]), and this step adds at most
     /// max|v(t+Δt/2)|·Δt ≤ (max|v(t−Δt/2)| + Δt·max|F(t)|/m)·Δt (two half kicks of the last
@@ -320,7 +323,7 @@ impl World {
         reach.is_finite() && !self.beyond_skin(reach)
     }
 
-    /// Stages 1, 2 and 4a in one sweep ([`crate::block_pass`]).
+    /// Stages 1, 2, 4a and 4b in one sweep ([`crate::block_pass`]).
     fn sweep(
         &mut self,
         dt: f64,
@@ -331,8 +334,17 @@ impl World {
         let overlap = self.overlap_limits();
         let law = self.law;
         let (arrays, reach) = self.pairs.arrays();
+        let blocks = self.particles.len().div_ceil(forces::BLOCK).max(1);
+        let nw = self.walls.len();
+        let sides: Vec<WallSide> = self.walls.iter().map(WallSide::of).collect();
+        let mut sums = vec![WallSum::default(); blocks * nw];
+        let walls = crate::block_pass::SweepWalls {
+            sides: &sides,
+            parts: wall_contacts::split_by_block(&mut self.walls, blocks),
+            sums: &mut sums,
+        };
         let (p, scratch) = (&mut self.particles, &mut self.scratch);
-        dispatch_law!(law, |n, t| crate::block_pass::sweep(
+        let out = dispatch_law!(law, |n, t| crate::block_pass::sweep(
             crate::block_pass::SweepArgs {
                 normal: n,
                 tangential: t,
@@ -345,8 +357,13 @@ impl World {
             p,
             arrays,
             reach,
+            walls,
             scratch
-        ))
+        ));
+        if nw > 0 {
+            wall_contacts::finish(&mut self.walls, sums.chunks(nw));
+        }
+        out
     }
 
     /// The time at step `step` with the current Δt, s.
@@ -575,12 +592,25 @@ impl World {
         self.locality
     }
 
-    /// Stage 4: all forces, added into the (cleared) force and torque arrays; the pair forces
+    /// Stage 4: all forces, added into the (cleared) force and torque arrays (the walls'
+    /// contacts, the pairs, gravity: the sweep's order; in a world of one block the walls after
+    /// the pairs); the pair forces
     /// are kept for [`World::outcomes`] when `keep_pair_forces`. Returns true when the pair
     /// loop saw an overlap beyond the limit or a position that is not finite.
     fn compute_forces(&mut self, keep_pair_forces: bool) -> bool {
+        // A world that may sweep adds its walls' contacts before the pairs, as the sweep does
+        // ([`crate::wall_contacts`]); a world of one block never sweeps and adds them after,
+        // the order all worlds had before the walls moved into the sweep — so one-block scenes
+        // (the paper's 1950 disks) keep their trajectories bit for bit.
+        let walls_first = self.sweeps();
+        if walls_first {
+            self.wall_contacts();
+        }
         let flagged = self.pair_forces(keep_pair_forces);
-        self.wall_and_body_forces();
+        if !walls_first {
+            self.wall_contacts();
+        }
+        self.body_forces_and_wall_accelerations();
         flagged
     }
 
@@ -594,12 +624,12 @@ impl World {
         (limit, limit * self.min_radius)
     }
 
-    /// Stage 4a on its own (see [`World::compute_forces`]).
+    /// Stage 4b on its own (see [`World::compute_forces`]).
     fn pair_forces(&mut self, keep_pair_forces: bool) -> bool {
         let dt = self.settings.dt;
         let law = self.law;
         let (limit, flag_overlap) = self.overlap_limits();
-        // 4a. Pair contacts, block by block in parallel, in a fixed order of additions
+        // 4b. Pair contacts, block by block in parallel, in a fixed order of additions
         //     (bit-identical for any number of threads, see `forces`).
         let p = &mut self.particles;
         let state = PairState {
@@ -625,23 +655,40 @@ impl World {
         ))
     }
 
-    /// Stages 4b–4d: wall contacts, gravity, the stress-controlled walls' accelerations.
-    /// Returns the largest |F|² of a particle a wall touched, after the wall's force, N².
-    fn wall_and_body_forces(&mut self) -> f64 {
-        let dt = self.settings.dt;
-        let mut max_force2 = 0.0f64;
-        // 4b. Wall contacts, wall by wall, particle by particle (few: O(√N)).
-        for w in &mut self.walls {
-            let wall_law = w.law;
-            let f2 = dispatch_law!(wall_law, |n, t| forces::wall_forces(
-                n,
-                t,
-                &mut self.particles,
-                w,
-                dt
-            ));
-            max_force2 = max_force2.max(f2);
+    /// Stage 4a on its own (before the pair forces, as the sweep does it, or after them in a
+    /// world of one block: [`World::compute_forces`]): the walls' contacts, block by block on
+    /// this thread ([`crate::wall_contacts`]). Nothing without walls.
+    fn wall_contacts(&mut self) {
+        let nw = self.walls.len();
+        if nw == 0 {
+            return;
         }
+        let dt = self.settings.dt;
+        let n = self.particles.len();
+        let blocks = n.div_ceil(forces::BLOCK).max(1);
+        let sides: Vec<WallSide> = self.walls.iter().map(WallSide::of).collect();
+        let mut sums = vec![WallSum::default(); blocks * nw];
+        let p = &mut self.particles;
+        let mut parts = wall_contacts::split_by_block(&mut self.walls, blocks);
+        for (b, (part, sum)) in parts.iter_mut().zip(sums.chunks_mut(nw)).enumerate() {
+            let (lo, hi) = (b * forces::BLOCK, ((b + 1) * forces::BLOCK).min(n));
+            let mut state = BlockState {
+                first: lo,
+                pos: &p.pos[lo..hi],
+                vel: &p.vel[lo..hi],
+                omega: &p.omega[lo..hi],
+                radius: &p.radius[lo..hi],
+                force: &mut p.force[lo..hi],
+                torque: &mut p.torque[lo..hi],
+            };
+            wall_contacts::block_contacts(&sides, part, &mut state, dt, sum);
+        }
+        drop(parts);
+        wall_contacts::finish(&mut self.walls, sums.chunks(nw));
+    }
+
+    /// Stages 4c–4d, after all contacts: gravity, the stress-controlled walls' accelerations.
+    fn body_forces_and_wall_accelerations(&mut self) {
         // 4c. Body force.
         let g = self.settings.gravity;
         if g != DVec2::ZERO {
@@ -669,7 +716,6 @@ impl World {
             };
             self.walls[k].acceleration = a;
         }
-        max_force2
     }
 
     /// What every candidate pair did in the last force evaluation, from the stored pair forces,

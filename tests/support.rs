@@ -115,7 +115,8 @@ pub fn rel_err(a: f64, b: f64) -> f64 {
     ((a - b) / b).abs()
 }
 
-/// Every number of the dynamic state as bits: positions, velocities, angles, walls, clock.
+/// Every number of the dynamic state as bits: positions, velocities, angles, the walls (motion,
+/// force, virial), clock.
 pub fn state_bits(w: &World) -> Vec<u64> {
     let p = &w.particles;
     (0..p.len())
@@ -127,7 +128,8 @@ pub fn state_bits(w: &World) -> Vec<u64> {
         .chain(
             w.walls
                 .iter()
-                .flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y]),
+                .flat_map(|w| [w.offset, w.velocity, w.force.x, w.force.y])
+                .chain(w.walls.iter().flat_map(|w| w.virial)),
         )
         .chain([w.time, w.work_in])
         .map(f64::to_bits)
