@@ -13,6 +13,16 @@
 //! 16.1), 10⁵ −10 % (14.4 against 16.1), 10⁶ −7 % (17.9 against 19.1). Rayon still runs the
 //! parallel passes of the other steps (neighbour rebuilds), with the helpers yielding to it.
 //!
+//! A helper joins a sweep only while the main thread is still on its own share: once that is
+//! done the sweep is closed, and only the helpers that joined are waited for; a late one (its
+//! core given to another program for a time slice) skips it, and the workers that came did its
+//! part (`block_pass`: whoever runs out of work takes the blocks left). Waiting for every
+//! helper made a shared machine costly: with a background build (two compilers at nice 10)
+//! two-thread steps at 5·10⁴ disks took 77–89 ns, three times one thread's 27–28 ns; closed
+//! sweeps 37–41 ns (one binary switching by an environment variable, `dem bench --n 50000
+//! --threads 2 --repeat 3` in turns, 2026-12-18); on a quiet machine the same (medians 16.4
+//! against 17.0 ns at 5·10⁴, 21.0 and 21.0 at 10⁶).
+//!
 //! The team changes who runs a worker, not what it does: results are the same bit for bit
 //! (the sweep is bit-identical for any thread count and any interleaving).
 
@@ -29,7 +39,7 @@ type Job<'a> = &'a (dyn Fn() -> SweepOutcome + Sync);
 type Merge = fn(SweepOutcome, SweepOutcome) -> SweepOutcome;
 
 /// The job published for the current epoch, its lifetime erased: [`Team::run`] does not return
-/// (nor unwind) before every helper has finished with it.
+/// (nor unwind) before every helper that joined it has finished with it.
 #[derive(Clone, Copy)]
 struct Published(*const (dyn Fn() -> SweepOutcome + Sync));
 // SAFETY: the pointee is Sync, and it outlives every use (see `Published`).
@@ -39,6 +49,9 @@ unsafe impl Send for Published {}
 pub struct Team {
     helpers: usize,
     epoch: AtomicU64,
+    /// Who may still join the current epoch's job: the epoch (bits 32–62), [`CLOSED`] once the
+    /// publisher has finished its own share, and the number of helpers that joined (bits 0–31).
+    entry: AtomicU64,
     done: AtomicUsize,
     stop: AtomicBool,
     job: Mutex<Option<Published>>,
@@ -59,6 +72,7 @@ pub fn with_team<T>(helpers: usize, f: impl FnOnce() -> T) -> T {
     let team = Team {
         helpers,
         epoch: AtomicU64::new(0),
+        entry: AtomicU64::new(CLOSED),
         done: AtomicUsize::new(0),
         stop: AtomicBool::new(false),
         job: Mutex::new(None),
@@ -98,17 +112,25 @@ pub fn run_on_team(job: Job<'_>, merge: Merge, participants: usize) -> Option<Sw
 impl Team {
     fn run(&self, job: Job<'_>, merge: Merge) -> SweepOutcome {
         // SAFETY (the lifetime erased): this function waits below, also when `job` panics on
-        // this thread (the guard), until every helper has finished with the job.
+        // this thread (the guard), until every helper that joined has finished with the job
+        // (one that has not joined by then never will: `join`).
         let erased: Published =
             Published(unsafe { std::mem::transmute::<Job<'_>, Job<'static>>(job) });
         *self.job.lock().unwrap_or_else(|e| e.into_inner()) = Some(erased);
         self.done.store(0, Ordering::Relaxed);
-        self.epoch.fetch_add(1, Ordering::AcqRel);
+        let epoch = self.epoch.load(Ordering::Relaxed) + 1;
+        self.entry.store(entry_tag(epoch), Ordering::Release);
+        self.epoch.store(epoch, Ordering::Release);
+        // Once this thread's own share is done, the job is closed: a helper that has not
+        // joined by then (the kernel gave its core to another program) skips it, and only
+        // those that joined are waited for. The job does not need them: its workers take
+        // whatever work is left (`block_pass`).
         struct WaitAll<'a>(&'a Team);
         impl Drop for WaitAll<'_> {
             fn drop(&mut self) {
+                let joined = (self.0.entry.fetch_or(CLOSED, Ordering::AcqRel) & COUNT) as usize;
                 let mut spins = 0u32;
-                while self.0.done.load(Ordering::Acquire) < self.0.helpers {
+                while self.0.done.load(Ordering::Acquire) < joined {
                     backoff(&mut spins);
                 }
             }
@@ -123,7 +145,24 @@ impl Team {
         results.drain(..).fold(mine, merge)
     }
 
-    /// A helper's loop: wait for a new epoch (or the stop), run its job, report.
+    /// Joins epoch `epoch`'s job unless it has been closed (or a later one published).
+    fn join(&self, epoch: u64) -> bool {
+        let tag = entry_tag(epoch);
+        let mut e = self.entry.load(Ordering::Acquire);
+        loop {
+            if e & !COUNT != tag {
+                return false;
+            }
+            match (self.entry).compare_exchange_weak(e, e + 1, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return true,
+                Err(now) => e = now,
+            }
+        }
+    }
+
+    /// A helper's loop: wait for a new epoch (or the stop), join its job if still open, run
+    /// it, report.
     fn serve(&self) {
         let mut seen = 0;
         loop {
@@ -139,12 +178,16 @@ impl Team {
                 }
                 backoff(&mut spins);
             }
+            if !self.join(seen) {
+                continue;
+            }
             let job = self
                 .job
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())
                 .expect("a job is published before its epoch");
-            // SAFETY: the publisher waits for this helper's report before the job ends (`run`).
+            // SAFETY: this helper joined, so the publisher waits for its report before the job
+            // ends (`run`).
             let out =
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe { (*job.0)() }));
             match out {
@@ -163,6 +206,16 @@ impl Team {
             self.done.fetch_add(1, Ordering::AcqRel);
         }
     }
+}
+
+/// [`Team::entry`]: closed to late helpers.
+const CLOSED: u64 = 1 << 63;
+/// [`Team::entry`]: the number of helpers that joined.
+const COUNT: u64 = (1 << 32) - 1;
+
+/// [`Team::entry`] for an open `epoch` that no helper has joined yet.
+fn entry_tag(epoch: u64) -> u64 {
+    (epoch & 0x7fff_ffff) << 32
 }
 
 /// Spin a little, then yield the core (a helper waits through a step's serial part).

@@ -367,13 +367,22 @@ fn merge_outcomes(
 }
 
 #[test]
-fn a_team_runs_each_published_sweep_on_every_helper_once() {
-    // `team`: the caller and its three helpers each run every published job once; the four
-    // results come back merged (summed here, so a lost or doubled run shows).
+fn a_team_runs_each_published_sweep_once_on_the_caller_and_on_every_helper_that_joins() {
+    // `team`: every helper that joins a published job runs it once, and the results come back
+    // merged (summed here, so a lost or doubled run shows). The caller waits (up to 10 s) until
+    // its three helpers have joined, so here all four run every job.
     use std::sync::atomic::{AtomicUsize, Ordering};
-    let calls = AtomicUsize::new(0);
+    let main = std::thread::current().id();
+    let (calls, this_job) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let job = || {
         calls.fetch_add(1, Ordering::Relaxed);
+        this_job.fetch_add(1, Ordering::AcqRel);
+        if std::thread::current().id() == main {
+            let start = std::time::Instant::now();
+            while this_job.load(Ordering::Acquire) < 4 && start.elapsed().as_secs() < 10 {
+                std::thread::yield_now();
+            }
+        }
         dem::block_pass::SweepOutcome {
             max_speed2: 1.0,
             ..Default::default()
@@ -381,7 +390,10 @@ fn a_team_runs_each_published_sweep_on_every_helper_once() {
     };
     let sums = dem::team::with_team(3, || {
         (0..50)
-            .map(|_| dem::team::run_on_team(&job, merge_outcomes, 4).map(|o| o.max_speed2))
+            .map(|_| {
+                this_job.store(0, Ordering::Release);
+                dem::team::run_on_team(&job, merge_outcomes, 4).map(|o| o.max_speed2)
+            })
             .collect::<Vec<_>>()
     });
     assert!(sums.iter().all(|&s| s == Some(4.0)), "{sums:?}");
@@ -392,11 +404,65 @@ fn a_team_runs_each_published_sweep_on_every_helper_once() {
 }
 
 #[test]
-fn a_panic_on_a_helper_reaches_the_caller_and_ends_the_run() {
+fn a_team_merges_exactly_the_runs_of_each_job_when_helpers_join_late_or_not_at_all() {
+    // The caller does not wait for helpers that have not joined by the time its own share is
+    // done (a helper whose core the kernel gave to another program): whoever ran the job,
+    // the merged result counts each run once and the caller's is always in it.
+    use std::sync::atomic::{AtomicUsize, Ordering};
     let main = std::thread::current().id();
+    let (this_job, caller_share) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let job = || {
+        this_job.fetch_add(1, Ordering::AcqRel);
+        let share = match std::thread::current().id() == main {
+            // The caller's share: 0–400 µs, so that none, some or all helpers join in time.
+            true => caller_share.load(Ordering::Relaxed) as u64,
+            // A helper: slow enough that the next job is often published before it is back.
+            false => 200,
+        };
+        let start = std::time::Instant::now();
+        while start.elapsed() < std::time::Duration::from_micros(share) {
+            std::hint::spin_loop();
+        }
+        dem::block_pass::SweepOutcome {
+            max_speed2: 1.0,
+            ..Default::default()
+        }
+    };
+    let runs = dem::team::with_team(3, || {
+        (0..300)
+            .map(|k| {
+                this_job.store(0, Ordering::Release);
+                caller_share.store(k % 5 * 100, Ordering::Relaxed);
+                let merged = dem::team::run_on_team(&job, merge_outcomes, 4)
+                    .expect("a team of three helpers")
+                    .max_speed2;
+                (merged, this_job.load(Ordering::Acquire))
+            })
+            .collect::<Vec<_>>()
+    });
+    for (k, &(merged, ran)) in runs.iter().enumerate() {
+        assert!(
+            merged == ran as f64 && (1..=4).contains(&ran),
+            "job {k}: merged {merged}, ran {ran} times"
+        );
+    }
+}
+
+#[test]
+fn a_panic_on_a_helper_reaches_the_caller_and_ends_the_run() {
+    // (The caller waits, up to 10 s, until the helper has joined: one that has not joined by
+    // the end of the caller's share skips the job.)
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let main = std::thread::current().id();
+    let joined = AtomicBool::new(false);
     let job = || {
         if std::thread::current().id() != main {
+            joined.store(true, Ordering::Release);
             panic!("a helper's sweep failed");
+        }
+        let start = std::time::Instant::now();
+        while !joined.load(Ordering::Acquire) && start.elapsed().as_secs() < 10 {
+            std::thread::yield_now();
         }
         dem::block_pass::SweepOutcome::default()
     };
