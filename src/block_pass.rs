@@ -60,7 +60,7 @@ use crate::forces::{
 };
 use crate::integrate::KickArgs;
 use crate::particles::Particles;
-use crate::wall_contacts::{self, BlockState, WallPart, WallSide, WallSum};
+use crate::wall_contacts::{self, WallPart, WallSide, WallSum};
 
 /// From this many particles on, every owner thread's pair loop asks its next block's kick state
 /// into L2 ([`crate::forces::Ahead`]; on one thread from [`crate::forces::PREFETCH_FROM`]).
@@ -374,18 +374,19 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
                 // pair loop), so nobody writes its positions, velocities or spins again; its
                 // forces and torques are written only by this thread until its list is
                 // published below; the slices end at the block's end.
-                let mut state = unsafe {
-                    BlockState {
-                        first: lo,
+                let (state, block) = unsafe {
+                    let state = PairState {
+                        base: lo,
                         pos: std::slice::from_raw_parts(shared.pos.add(lo), m),
                         vel: std::slice::from_raw_parts(shared.vel.add(lo), m),
                         omega: std::slice::from_raw_parts(shared.omega.add(lo), m),
                         radius: &radius[lo..hi],
-                        force: std::slice::from_raw_parts_mut(shared.force.add(lo), m),
-                        torque: std::slice::from_raw_parts_mut(shared.torque.add(lo), m),
-                    }
+                    };
+                    let force = std::slice::from_raw_parts_mut(shared.force.add(lo), m);
+                    let torque = std::slice::from_raw_parts_mut(shared.torque.add(lo), m);
+                    (state, (force, torque))
                 };
-                wall_contacts::block_contacts(sides, &mut walls, &mut state, args.dt, sums);
+                wall_contacts::block_contacts(sides, &mut walls, state, block, args.dt, sums);
             }
         }
         let top = last(b);

@@ -31,7 +31,7 @@
 use glam::DVec2;
 
 use crate::contact::{self, ContactHistory, ContactLaw, NormalLaw, TangentialLaw};
-use crate::forces::BLOCK;
+use crate::forces::{PairState, BLOCK};
 use crate::walls::Wall;
 
 /// What a wall's contacts with some of its candidates add up to.
@@ -92,21 +92,6 @@ impl WallSide {
     }
 }
 
-/// The particle state a wall contact reads, for particles `first..first + force.len()`: the
-/// slices start at particle `first`.
-pub struct BlockState<'a> {
-    /// Index of the first particle of the slices.
-    pub first: usize,
-    pub pos: &'a [DVec2],
-    pub vel: &'a [DVec2],
-    pub omega: &'a [f64],
-    pub radius: &'a [f64],
-    /// Forces of the particles, N (the contacts are added).
-    pub force: &'a mut [DVec2],
-    /// Torques, N m (added only with friction; may be empty without).
-    pub torque: &'a mut [f64],
-}
-
 /// The candidates of one wall in one block and their histories.
 pub struct WallPart<'a> {
     /// Which wall (index into the world's walls).
@@ -142,35 +127,41 @@ pub fn split_by_block(walls: &mut [Wall], blocks: usize) -> Vec<Vec<WallPart<'_>
 }
 
 /// The contacts of one block's particles with the walls (`parts`: the block's share of each
-/// wall, in wall order): forces and torques added into `state`, each wall's sums over the
+/// wall, in wall order; `state` from the block's first particle on): forces and torques added
+/// into `force`/`torque` (the block's; torques only with friction), each wall's sums over the
 /// block written to `sums[wall]` (others untouched).
 pub fn block_contacts(
     sides: &[WallSide],
     parts: &mut [WallPart<'_>],
-    state: &mut BlockState<'_>,
+    state: PairState<'_>,
+    (force, torque): (&mut [DVec2], &mut [f64]),
     dt: f64,
     sums: &mut [WallSum],
 ) {
     for part in parts.iter_mut() {
         let side = &sides[part.wall];
-        sums[part.wall] =
-            crate::dispatch_law!(side.law, |n, t| contacts(n, t, side, part, state, dt));
+        let block = (&mut *force, &mut *torque);
+        sums[part.wall] = crate::dispatch_law!(side.law, |n, t| contacts(
+            n, t, side, part, state, block, dt
+        ));
     }
 }
 
-/// The contacts of one wall with some of its candidates, all in `state`'s particles.
+/// The contacts of one wall with some of its candidates, all in `state`'s particles (and in
+/// `force`/`torque`, which start at the same particle).
 fn contacts<N: NormalLaw, T: TangentialLaw>(
     normal: &N,
     tangential: &T,
     side: &WallSide,
     part: &mut WallPart<'_>,
-    state: &mut BlockState<'_>,
+    state: PairState<'_>,
+    (force, torque): (&mut [DVec2], &mut [f64]),
     dt: f64,
 ) -> WallSum {
     let n = side.normal;
     let mut sum = WallSum::default();
     for (&ci, h) in part.candidates.iter().zip(part.history.iter_mut()) {
-        let c = ci as usize - state.first;
+        let c = ci as usize - state.base;
         let a = state.radius[c];
         let dist = state.pos[c].dot(n) - side.plane;
         let delta = a - dist;
@@ -199,9 +190,9 @@ fn contacts<N: NormalLaw, T: TangentialLaw>(
             dt,
             h,
         );
-        state.force[c] += out.force;
+        force[c] += out.force;
         if T::ACTIVE {
-            state.torque[c] += out.torque_i;
+            torque[c] += out.torque_i;
         }
         sum.force -= out.force;
         let l = dist * n; // r_p − c

@@ -10,7 +10,7 @@ use crate::forces::{self, PairState};
 use crate::integrate;
 use crate::neighbours::{self, PairList};
 use crate::particles::Particles;
-use crate::wall_contacts::{self, BlockState, WallSide, WallSum};
+use crate::wall_contacts::{self, WallSide, WallSum};
 use crate::walls::{self, Wall, WallControl};
 
 /// What one candidate pair did in the last step (zero when it does not touch), as
@@ -672,16 +672,15 @@ impl World {
         let mut parts = wall_contacts::split_by_block(&mut self.walls, blocks);
         for (b, (part, sum)) in parts.iter_mut().zip(sums.chunks_mut(nw)).enumerate() {
             let (lo, hi) = (b * forces::BLOCK, ((b + 1) * forces::BLOCK).min(n));
-            let mut state = BlockState {
-                first: lo,
+            let state = PairState {
+                base: lo,
                 pos: &p.pos[lo..hi],
                 vel: &p.vel[lo..hi],
                 omega: &p.omega[lo..hi],
                 radius: &p.radius[lo..hi],
-                force: &mut p.force[lo..hi],
-                torque: &mut p.torque[lo..hi],
             };
-            wall_contacts::block_contacts(&sides, part, &mut state, dt, sum);
+            let block = (&mut p.force[lo..hi], &mut p.torque[lo..hi]);
+            wall_contacts::block_contacts(&sides, part, state, block, dt, sum);
         }
         drop(parts);
         wall_contacts::finish(&mut self.walls, sums.chunks(nw));

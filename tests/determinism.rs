@@ -355,6 +355,14 @@ fn runs_and_single_steps<const K: usize>(
     (runs, single)
 }
 
+/// A job's result that counts one run when merged ([`merge_outcomes`] sums the speeds).
+fn one_run() -> dem::block_pass::SweepOutcome {
+    dem::block_pass::SweepOutcome {
+        max_speed2: 1.0,
+        ..Default::default()
+    }
+}
+
 fn merge_outcomes(
     a: dem::block_pass::SweepOutcome,
     b: dem::block_pass::SweepOutcome,
@@ -383,10 +391,7 @@ fn a_team_runs_each_published_sweep_once_on_the_caller_and_on_every_helper_that_
                 std::thread::yield_now();
             }
         }
-        dem::block_pass::SweepOutcome {
-            max_speed2: 1.0,
-            ..Default::default()
-        }
+        one_run()
     };
     let sums = dem::team::with_team(3, || {
         (0..50)
@@ -423,10 +428,7 @@ fn a_team_merges_exactly_the_runs_of_each_job_when_helpers_join_late_or_not_at_a
         while start.elapsed() < std::time::Duration::from_micros(share) {
             std::hint::spin_loop();
         }
-        dem::block_pass::SweepOutcome {
-            max_speed2: 1.0,
-            ..Default::default()
-        }
+        one_run()
     };
     let runs = dem::team::with_team(3, || {
         (0..300)
