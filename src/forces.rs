@@ -8,12 +8,13 @@
 //! adds each force to i at once, and to j at once when j is in the same block. A pair whose j is
 //! in a later block (a *cross* pair) leaves its share for j in the block's deferred list, and one
 //! sequential pass adds the deferred lists after the loop, from the last block's list down to
-//! the first's. So every particle's force is the same sequence of additions — its own block's
-//! pairs in pair order, then the deferred shares by descending source block, each list in pair
-//! order (after the particle's wall contacts, [`crate::wall_contacts`]) — on one thread or many: results are bit-identical for any thread count. (Descending,
-//! because [`crate::block_pass`] claims blocks from the last down: there a block's list can be
-//! added as soon as its pairs are done and the lists above it are in, while other blocks are
-//! still in their pair loops.) Blocks write disjoint slices of the force arrays, so no locks and no
+//! the first's. So every particle's force is the same sequence of additions — its wall contacts
+//! in a world of several blocks ([`crate::wall_contacts`]), its own block's pairs in pair order,
+//! then the deferred shares by descending source block, each list in pair order — on one thread
+//! or many: results are bit-identical for any thread count. (Descending, because
+//! [`crate::block_pass`] claims blocks from the last down: there a block's list can be added as
+//! soon as its pairs are done and the lists above it are in, while other blocks are still in
+//! their pair loops.) Blocks write disjoint slices of the force arrays, so no locks and no
 //! atomics are needed; the deferred pass costs as many additions as there are cross pairs, a few
 //! per cent once the particles are ordered in space ([`crate::neighbours::spatial_order`]).
 //!

@@ -20,11 +20,10 @@
 //! runs them: [`integrate`] (half kick and drift in one pass), [`walls`] (wall motion),
 //! [`neighbours`] (Verlet list on a cell grid, spatial order), [`wall_contacts`] and [`forces`]
 //! (the walls' contacts and the pair loop, in blocks with a fixed order of additions) using
-//! [`contact`] (the force law,
-//! history per pair), [`integrate`] again (second half kick) and [`diagnostics`] (blow-up
-//! detection). [`scenario`] reads and
-//! checks the TOML input, [`output`] writes CSV, [`timestep`] holds the analytic collision and
-//! stability formulas, [`cli`] is the `dem` program.
+//! [`contact`] (the force law, history per pair), [`integrate`] again (second half kick) and
+//! [`diagnostics`] (blow-up detection). [`scenario`] reads and checks the TOML input, [`output`]
+//! writes CSV, [`timestep`] holds the analytic collision and stability formulas, [`cli`] is the
+//! `dem` program.
 
 pub mod analysis;
 pub mod bench;

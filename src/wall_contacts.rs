@@ -11,9 +11,8 @@
 //! did before (so the paper's 1950-disk runs keep their trajectories bit for bit).
 //!
 //! Order, and what it buys. Into a particle's force (in a world of several blocks) go first its
-//! wall contacts (wall by wall),
-//! then its own block's pairs, then the deferred shares, then gravity ([`crate::forces`] gives
-//! the rest of that order). A wall's force, virial and deepest contact are summed per block in
+//! wall contacts (wall by wall), then its own block's pairs, then the deferred shares, then
+//! gravity ([`crate::forces`] gives the rest of that order). A wall's force, virial and deepest contact are summed per block in
 //! candidate order, and the blocks' sums then in block order: the same additions for any number
 //! of threads and on both paths, so results stay bit-identical. Until 2026-12-17 the walls came
 //! after the deferred shares in one serial pass over all candidates after the sweep: on two
@@ -101,8 +100,11 @@ pub struct WallPart<'a> {
 }
 
 /// Every wall's candidates cut at the block boundaries: `parts[b]` holds block b's candidates
-/// of each wall that has some there, in wall order.
+/// of each wall that has some there, in wall order (no entries at all without walls).
 pub fn split_by_block(walls: &mut [Wall], blocks: usize) -> Vec<Vec<WallPart<'_>>> {
+    if walls.is_empty() {
+        return Vec::new();
+    }
     let mut parts: Vec<Vec<WallPart<'_>>> = (0..blocks).map(|_| Vec::new()).collect();
     for (k, w) in walls.iter_mut().enumerate() {
         let (mut candidates, mut history) = (&w.candidates[..], &mut w.history[..]);
