@@ -256,8 +256,12 @@ pub struct Timing {
     pub ns_median: f64,
     /// Touching pairs per particle at the end (half the coordination number).
     pub contacts_per_particle: f64,
-    /// Neighbour-list builds during the timing.
+    /// Neighbour-list builds during the timing (per run).
     pub neighbour_builds: u64,
+    /// Wall time of one neighbour-list build, ns per particle (the mean over the timed runs'
+    /// builds; NaN when there was none): a build costs about this over the step's cost in
+    /// steps.
+    pub ns_per_particle_rebuild: f64,
 }
 
 /// Times `repeat` consecutive runs of `steps` steps (after `steps/10` warm-up steps) and reports
@@ -272,7 +276,7 @@ pub fn time_steps_repeated(
     world
         .run(steps / 10)
         .expect("the benchmark scene is stable");
-    let builds = world.neighbour_builds;
+    let (builds, build_seconds) = (world.neighbour_builds, world.neighbour_build_seconds);
     let context = crate::monitor::Context {
         phase: crate::monitor::Phase::Run,
         reference: None,
@@ -288,6 +292,8 @@ pub fn time_steps_repeated(
         })
         .collect();
     times.sort_by(f64::total_cmp);
+    let timed_builds = world.neighbour_builds - builds;
+    let seconds_per_build = (world.neighbour_build_seconds - build_seconds) / timed_builds as f64;
     Timing {
         particles: n,
         steps,
@@ -295,6 +301,7 @@ pub fn time_steps_repeated(
         ns_per_particle_step: per(times[0]),
         ns_median: per(times[times.len() / 2]),
         contacts_per_particle: world.contact_count() as f64 / n as f64,
-        neighbour_builds: (world.neighbour_builds - builds) / times.len() as u64,
+        neighbour_builds: timed_builds / times.len() as u64,
+        ns_per_particle_rebuild: seconds_per_build * 1e9 / n as f64,
     }
 }

@@ -797,7 +797,7 @@ fn run_bench(
     repeat: usize,
 ) -> anyhow::Result<()> {
     println!(
-        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>8} {:>10} {:>8} {:>8}{}",
+        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>8} {:>10} {:>8} {:>14} {:>8}{}",
         "law",
         "N",
         "threads",
@@ -806,6 +806,7 @@ fn run_bench(
         "median",
         "contacts/p",
         "rebuilds",
+        "rebuild ns/p",
         "B/p",
         if record_every.is_some() {
             "  recording: ns/(p·step)  cost  frames (dropped)"
@@ -846,7 +847,7 @@ fn run_bench(
                     None => String::new(),
                 };
                 println!(
-                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>8.1} {:>10.2} {:>8} {:>8.0}{recorded}",
+                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>8.1} {:>10.2} {:>8} {:>14.0} {:>8.0}{recorded}",
                     format!("{law:?}"),
                     timing.particles,
                     timing.threads,
@@ -855,6 +856,7 @@ fn run_bench(
                     timing.ns_median,
                     timing.contacts_per_particle,
                     timing.neighbour_builds,
+                    timing.ns_per_particle_rebuild,
                     bytes as f64 / timing.particles as f64
                 );
             }

@@ -69,35 +69,64 @@ impl PairList {
     /// Replaces the pair list by `new_pairs` (sorted) for the particles at `pos` with radii
     /// `radius`, keeping the history and last force of pairs present in both, and puts each
     /// block's touching pairs first (module doc). Block by block (a pair stays in the block of
-    /// its i), in parallel: the same result for any number of threads.
+    /// its i), each block written straight into its place in the new arrays, in parallel
+    /// ([`crate::team::map`]): the same result for any number of threads.
     pub fn replace(&mut self, new_pairs: Vec<[u32; 2]>, pos: &[DVec2], radius: &[f64]) {
         let blocks = pos.len().div_ceil(crate::forces::BLOCK).max(1);
         let (old, new) = (
             block_ranges(&self.pairs, blocks),
             block_ranges(&new_pairs, blocks),
         );
-        let one_block = |b: usize| {
-            let (o, k) = (old[b]..old[b + 1], new[b]..new[b + 1]);
+        let len = new_pairs.len();
+        let mut pairs = vec![[0u32; 2]; len];
+        let mut history = vec![PackedHistory::default(); len];
+        let mut force = vec![DVec2::ZERO; len];
+        let mut live = vec![0u8; group_start(len, blocks)];
+        let groups: Vec<usize> = (0..=blocks).map(|b| group_start(new[b], b)).collect();
+        let items: Vec<_> = split_by(&mut pairs, &new)
+            .into_iter()
+            .zip(split_by(&mut history, &new))
+            .zip(split_by(&mut force, &new))
+            .zip(split_by(&mut live, &groups))
+            .enumerate()
+            .map(|(b, (((p, h), f), l))| {
+                (
+                    b,
+                    Carried {
+                        pairs: p,
+                        history: h,
+                        force: f,
+                        live: l,
+                    },
+                )
+            })
+            .collect();
+        let (old_pairs, old_history, old_force) = (&self.pairs, &self.history, &self.force);
+        let reach = crate::team::map(items, |(b, out)| {
+            let o = old[b]..old[b + 1];
+            let own = &new_pairs[new[b]..new[b + 1]];
             carry_block(
                 (
-                    &self.pairs[o.clone()],
-                    &self.history[o.clone()],
-                    &self.force[o],
+                    &old_pairs[o.clone()],
+                    &old_history[o.clone()],
+                    &old_force[o],
                 ),
-                &new_pairs[k],
+                own,
                 pos,
                 radius,
-            )
-        };
-        let parts: Vec<_> = if rayon::current_num_threads() == 1 {
-            (0..blocks).map(one_block).collect()
-        } else {
-            (0..blocks).into_par_iter().map(one_block).collect()
-        };
-        self.pairs = parts.iter().flat_map(|p| p.0.iter().copied()).collect();
-        self.history = parts.iter().flat_map(|p| p.1.iter().copied()).collect();
-        self.force = parts.iter().flat_map(|p| p.2.iter().copied()).collect();
-        self.index_blocks(pos.len());
+                out,
+            );
+            let last = blocks - 1;
+            (own.iter().map(|&[_, j]| j as usize / crate::forces::BLOCK))
+                .fold(b, usize::max)
+                .min(last)
+        });
+        self.pairs = pairs;
+        self.history = history;
+        self.force = force;
+        self.live = live;
+        self.block_start = new;
+        self.block_reach = reach;
     }
 
     /// Where block b's groups of eight pairs start in [`PairList::live`] ([`group_start`]).
@@ -177,16 +206,41 @@ fn block_ranges(pairs: &[[u32; 2]], blocks: usize) -> Vec<usize> {
     starts
 }
 
+/// Where [`carry_block`] writes one block: its places in the new pair list's arrays and its
+/// groups' bytes of [`PairList::live`].
+struct Carried<'a> {
+    pairs: &'a mut [[u32; 2]],
+    history: &'a mut [PackedHistory],
+    force: &'a mut [DVec2],
+    live: &'a mut [u8],
+}
+
+/// `v` cut at `bounds` (increasing, from 0 or later to at most `v.len()`): the slices
+/// `bounds[k]..bounds[k + 1]`.
+fn split_by<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
+    let mut at = bounds[0];
+    v = &mut v[at..];
+    let mut parts = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for &end in &bounds[1..] {
+        let (part, rest) = std::mem::take(&mut v).split_at_mut(end - at);
+        parts.push(part);
+        v = rest;
+        at = end;
+    }
+    parts
+}
+
 /// One block of [`PairList::replace`]: the block's new pairs (sorted) with the history and last
 /// force of those the old block (`pairs`, `history`, `force`, in any order) had, touching pairs
-/// first.
+/// first, written to `out` with a live byte per group of eight.
 #[allow(clippy::type_complexity)]
 fn carry_block(
     (pairs, history, force): (&[[u32; 2]], &[PackedHistory], &[DVec2]),
     new_pairs: &[[u32; 2]],
     pos: &[DVec2],
     radius: &[f64],
-) -> (Vec<[u32; 2]>, Vec<PackedHistory>, Vec<DVec2>) {
+    out: Carried<'_>,
+) {
     // The old pairs sorted (a stable sort, which merges the block's two runs in one pass), to
     // find the pairs present in both by a merge.
     let mut old_order: Vec<u32> = (0..pairs.len() as u32).collect();
@@ -201,27 +255,19 @@ fn carry_block(
     };
     let (near, apart): (Vec<u32>, Vec<u32>) =
         (0..new_pairs.len() as u32).partition(|&m| touching(&new_pairs[m as usize]));
-    let order = near.into_iter().chain(apart);
-    let (mut p, mut h, mut f) = (
-        Vec::with_capacity(new_pairs.len()),
-        Vec::with_capacity(new_pairs.len()),
-        Vec::with_capacity(new_pairs.len()),
-    );
-    for m in order {
-        p.push(new_pairs[m as usize]);
-        match from_sorted[m as usize] {
-            u32::MAX => {
-                h.push(PackedHistory::default());
-                f.push(DVec2::ZERO);
-            }
-            a => {
-                let k = old_order[a as usize] as usize;
-                h.push(history[k]);
-                f.push(force[k]);
-            }
+    for (k, m) in near.into_iter().chain(apart).enumerate() {
+        out.pairs[k] = new_pairs[m as usize];
+        let a = from_sorted[m as usize];
+        if a != u32::MAX {
+            let old = old_order[a as usize] as usize;
+            out.history[k] = history[old];
+            out.force[k] = force[old];
         }
     }
-    (p, h, f)
+    // A group is live where some history in it is not zero.
+    for (g, group) in out.history.chunks(8).enumerate() {
+        out.live[g] = group.iter().any(|h| !h.is_zero()) as u8;
+    }
 }
 
 /// For each key of `new` (sorted), its index in `old` (sorted) or `u32::MAX` where it is new:
@@ -335,9 +381,8 @@ pub fn candidate_pairs(pos: &[DVec2], radius: &[f64], skin: f64) -> Vec<[u32; 2]
     let a_max = radius.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::new(pos, 2.0 * a_max + skin);
     const CHUNK: usize = 1024;
-    let chunks: Vec<Vec<[u32; 2]>> = (0..pos.len().div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
+    let chunks: Vec<Vec<[u32; 2]>> =
+        crate::team::map((0..pos.len().div_ceil(CHUNK)).collect(), |c| {
             let mut out = Vec::new();
             let mut js: Vec<u32> = Vec::new();
             for i in c * CHUNK..((c + 1) * CHUNK).min(pos.len()) {
@@ -364,8 +409,7 @@ pub fn candidate_pairs(pos: &[DVec2], radius: &[f64], skin: f64) -> Vec<[u32; 2]
                 out.extend(js.iter().map(|&j| [i as u32, j]));
             }
             out
-        })
-        .collect();
+        });
     chunks.concat()
 }
 

@@ -109,6 +109,55 @@ pub fn run_on_team(job: Job<'_>, merge: Merge, participants: usize) -> Option<Sw
     Some(team.run(job, merge))
 }
 
+/// `f` applied to each of `items`, the results in the items' order, on the current team's
+/// threads (this one and its helpers, each taking the next item as it comes free) or, where
+/// this thread has no team, on rayon's. Inside a [`crate::world::World::run`] rayon's second
+/// worker would compete for a core with a helper that spins for the next sweep: on two
+/// threads the neighbour rebuild's candidate search took 163–181 ns per disk at 5·10⁴ inside
+/// a run, as on one thread (165–181), against 113–122 outside a run (a timing experiment,
+/// 2026-12-18). `f` must not use rayon itself (a helper is not one of rayon's threads).
+pub fn map<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync) -> Vec<T> {
+    use rayon::prelude::*;
+    let team = CURRENT.with(|c| c.get());
+    let Some(team) = team else {
+        return if rayon::current_num_threads() == 1 {
+            items.into_iter().map(f).collect()
+        } else {
+            items.into_par_iter().map(&f).collect()
+        };
+    };
+    // SAFETY: the team lives until `with_team` returns, which clears CURRENT first.
+    let team = unsafe { &*team };
+    let n = items.len();
+    let items: Vec<Mutex<Option<I>>> = items.into_iter().map(|i| Mutex::new(Some(i))).collect();
+    let out: Vec<Mutex<Option<T>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let worker = || {
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= n {
+                break;
+            }
+            let item = lock(&items[k]).take().expect("each item is taken once");
+            *lock(&out[k]) = Some(f(item));
+        }
+        SweepOutcome::default()
+    };
+    team.run(&worker, |a, _| a);
+    out.into_iter()
+        .map(|o| {
+            o.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every item was done: the caller takes whatever the helpers leave")
+        })
+        .collect()
+}
+
+/// A lock whether or not a worker panicked holding it (a panic reaches the caller anyway).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 impl Team {
     fn run(&self, job: Job<'_>, merge: Merge) -> SweepOutcome {
         // SAFETY (the lifetime erased): this function waits below, also when `job` panics on

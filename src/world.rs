@@ -90,6 +90,10 @@ pub struct World {
     pub work_in: f64,
     /// Number of neighbour-list builds.
     pub neighbour_builds: u64,
+    /// Wall-clock time spent in neighbour-list builds (reorders included), s: a diagnostic for
+    /// `dem bench`, never part of the state (not saved, not compared).
+    #[serde(skip)]
+    pub neighbour_build_seconds: f64,
     /// Steps whose kick, drift and pair forces ran as one sweep ([`crate::block_pass`]).
     #[serde(default)]
     pub swept_steps: u64,
@@ -190,6 +194,7 @@ impl World {
             time: 0.0,
             work_in: 0.0,
             neighbour_builds: 0,
+            neighbour_build_seconds: 0.0,
             swept_steps: 0,
             path_origins,
             build_pos: Vec::new(),
@@ -501,6 +506,7 @@ impl World {
     /// more than one block is first reordered along space when its locality has decayed
     /// ([`Locality`]).
     pub fn rebuild_neighbours(&mut self) {
+        let start = std::time::Instant::now();
         let reorder = self.particles.len() > forces::BLOCK && self.locality.due();
         if reorder {
             self.reorder_along_space();
@@ -528,6 +534,7 @@ impl World {
                 self.locality.reorders += 1;
             }
         }
+        self.neighbour_build_seconds += start.elapsed().as_secs_f64();
     }
 
     /// Reorders the particles along a Morton curve of cells ([`neighbours::spatial_order`]),

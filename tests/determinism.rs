@@ -451,6 +451,43 @@ fn a_team_merges_exactly_the_runs_of_each_job_when_helpers_join_late_or_not_at_a
 }
 
 #[test]
+fn a_team_maps_every_item_once_and_returns_the_results_in_the_items_order() {
+    // `team::map` (the neighbour rebuild's parallel passes inside a run): each item is taken
+    // by whichever worker comes free, the results come back in the items' order, with a team
+    // of helpers (some items slow, so that the helpers take some) and without one.
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let main = std::thread::current().id();
+    let (calls, by_helpers) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let f = |k: usize| {
+        calls.fetch_add(1, Ordering::Relaxed);
+        if std::thread::current().id() != main {
+            by_helpers.fetch_add(1, Ordering::Relaxed);
+        }
+        let start = std::time::Instant::now();
+        while start.elapsed() < std::time::Duration::from_micros(50 * (k % 3) as u64) {
+            std::hint::spin_loop();
+        }
+        vec![k; k % 4]
+    };
+    let expected: Vec<Vec<usize>> = (0..200).map(|k| vec![k; k % 4]).collect();
+    let mapped = dem::team::with_team(2, || {
+        (0..20)
+            .map(|_| dem::team::map((0..200).collect(), f))
+            .collect::<Vec<_>>()
+    });
+    assert!(mapped.iter().all(|m| *m == expected));
+    assert_eq!(calls.load(Ordering::Relaxed), 20 * 200, "each item once");
+    assert!(
+        by_helpers.load(Ordering::Relaxed) > 0,
+        "the helpers took some of 4000 items"
+    );
+    // Without a team: rayon's threads or this one, the same results.
+    assert_eq!(dem::team::map((0..200).collect(), f), expected);
+    let empty: Vec<Vec<usize>> = dem::team::with_team(1, || dem::team::map(Vec::new(), f));
+    assert!(empty.is_empty());
+}
+
+#[test]
 fn a_panic_on_a_helper_reaches_the_caller_and_ends_the_run() {
     // (The caller waits, up to 10 s, until the helper has joined: one that has not joined by
     // the end of the caller's share skips the job.)
