@@ -96,8 +96,31 @@ impl SweepOutcome {
 }
 
 /// The largest |f|² of `forces`, N² (NaN ignored), in eight lanes the compiler vectorises: a
-/// maximum does not depend on the order it is taken in.
-pub fn max_length2(forces: &[DVec2]) -> f64 {
+/// maximum does not depend on the order it is taken in, so every `encoding` gives the same
+/// number. Compiled for AVX-512 where `encoding` says the CPU has it: the baseline build's
+/// two-lane loop took 1.3 % of one thread's samples at 5·10⁴ disks (`perf record`).
+pub fn max_length2(forces: &[DVec2], encoding: Encoding) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if encoding == Encoding::Avx512 {
+        // SAFETY: `Encoding::current` returns Avx512 only when the CPU has AVX-512 F and DQ.
+        return unsafe { max_length2_avx512(forces) };
+    }
+    let _ = encoding;
+    max_length2_lanes(forces)
+}
+
+/// [`max_length2`] for AVX-512.
+///
+/// # Safety
+/// The CPU must support AVX-512 F and DQ.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx2")]
+unsafe fn max_length2_avx512(forces: &[DVec2]) -> f64 {
+    max_length2_lanes(forces)
+}
+
+#[inline(always)]
+fn max_length2_lanes(forces: &[DVec2]) -> f64 {
     let mut lanes = [0.0f64; 8];
     let chunks = forces.chunks_exact(8);
     let rest = chunks.remainder();
@@ -426,7 +449,10 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
         };
         // The block's largest |F| so far, while its forces are in the cache.
         // SAFETY: as above, block b's forces.
-        let own_max = max_length2(unsafe { std::slice::from_raw_parts(shared.force.add(lo), m) });
+        let own_max = max_length2(
+            unsafe { std::slice::from_raw_parts(shared.force.add(lo), m) },
+            encoding,
+        );
         // Publish the block's list: its forces are not touched by this thread again.
         let published = finished[b].set(list).is_ok();
         debug_assert!(published, "every block is finished once");

@@ -162,3 +162,27 @@ proptest! {
         prop_assert_eq!(std::mem::size_of::<PackedHistory>(), 16);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn the_largest_force_of_a_block_is_the_same_in_every_encoding_and_ignores_nan(
+        forces in prop::collection::vec((value(), value()), 0..40),
+    ) {
+        use dem::block_pass::max_length2;
+        use dem::forces::Encoding;
+        let forces: Vec<glam::DVec2> =
+            forces.into_iter().map(|(x, y)| glam::DVec2::new(x, y)).collect();
+        // What the sweep's bound needs: the largest |F|² that is not NaN (0 when none is).
+        let expected = forces
+            .iter()
+            .map(|f| f.length_squared())
+            .filter(|x| !x.is_nan())
+            .fold(0.0, f64::max);
+        prop_assert_eq!(max_length2(&forces, Encoding::Baseline).to_bits(), expected.to_bits());
+        if avx512() {
+            prop_assert_eq!(max_length2(&forces, Encoding::Avx512).to_bits(), expected.to_bits());
+        }
+    }
+}
