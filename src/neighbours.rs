@@ -316,10 +316,14 @@ struct CellGrid {
     start: Vec<u32>,
     /// Particle indices sorted by cell, increasing index within a cell.
     members: Vec<u32>,
+    /// The members' positions and radii, in the members' order: the search reads the cells of
+    /// a row as one contiguous run.
+    member_pos: Vec<DVec2>,
+    member_radius: Vec<f64>,
 }
 
 impl CellGrid {
-    fn new(pos: &[DVec2], cell: f64) -> Self {
+    fn new(pos: &[DVec2], radius: &[f64], cell: f64) -> Self {
         let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
         for p in pos {
             lo = lo.min(*p);
@@ -361,6 +365,8 @@ impl CellGrid {
             nx,
             ny,
             start,
+            member_pos: members.iter().map(|&i| pos[i as usize]).collect(),
+            member_radius: members.iter().map(|&i| radius[i as usize]).collect(),
             members,
         }
     }
@@ -379,7 +385,7 @@ pub fn candidate_pairs(pos: &[DVec2], radius: &[f64], skin: f64) -> Vec<[u32; 2]
         return Vec::new();
     }
     let a_max = radius.iter().cloned().fold(0.0, f64::max);
-    let grid = CellGrid::new(pos, 2.0 * a_max + skin);
+    let grid = CellGrid::new(pos, radius, 2.0 * a_max + skin);
     const CHUNK: usize = 1024;
     let chunks: Vec<Vec<[u32; 2]>> =
         crate::team::map((0..pos.len().div_ceil(CHUNK)).collect(), |c| {
@@ -389,19 +395,20 @@ pub fn candidate_pairs(pos: &[DVec2], radius: &[f64], skin: f64) -> Vec<[u32; 2]
                 js.clear();
                 let (cx, cy) = grid.cell_coords(pos[i]);
                 let (pi, ai) = (pos[i], radius[i]);
+                let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(grid.nx - 1));
                 for gy in cy.saturating_sub(1)..=(cy + 1).min(grid.ny - 1) {
-                    for gx in cx.saturating_sub(1)..=(cx + 1).min(grid.nx - 1) {
-                        let cell = gy * grid.nx + gx;
-                        let members =
-                            &grid.members[grid.start[cell] as usize..grid.start[cell + 1] as usize];
-                        for &j in members {
-                            if (j as usize) <= i {
-                                continue;
-                            }
-                            let reach = ai + radius[j as usize] + skin;
-                            if (pos[j as usize] - pi).length_squared() < reach * reach {
-                                js.push(j);
-                            }
+                    // The three cells of this row are one run of members.
+                    let row = gy * grid.nx;
+                    let run = grid.start[row + x0] as usize..grid.start[row + x1 + 1] as usize;
+                    let members = &grid.members[run.clone()];
+                    let near = grid.member_pos[run.clone()].iter();
+                    for ((&j, &pj), &aj) in members.iter().zip(near).zip(&grid.member_radius[run]) {
+                        if (j as usize) <= i {
+                            continue;
+                        }
+                        let reach = ai + aj + skin;
+                        if (pj - pi).length_squared() < reach * reach {
+                            js.push(j);
                         }
                     }
                 }
