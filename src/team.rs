@@ -10,8 +10,10 @@
 //! workers, one binary switching by an environment variable, `dem bench --n N --threads 2
 //! --repeat 3` in turns (2026-12-15, 23:22–23:30 UTC, every team run faster than every rayon
 //! run at each size): 10⁴ disks −16 % (medians 15.3 against 18.1 ns), 5·10⁴ −9 % (14.6 against
-//! 16.1), 10⁵ −10 % (14.4 against 16.1), 10⁶ −7 % (17.9 against 19.1). Rayon still runs the
-//! parallel passes of the other steps (neighbour rebuilds), with the helpers yielding to it.
+//! 16.1), 10⁵ −10 % (14.4 against 16.1), 10⁶ −7 % (17.9 against 19.1). The neighbour rebuild's
+//! parallel passes run on the team too ([`map`]); the few other steps that do not sweep (the
+//! first of a run, those that may need a rebuild) run their passes on rayon, with the helpers
+//! yielding to it.
 //!
 //! A helper joins a sweep only while the main thread is still on its own share: once that is
 //! done the sweep is closed, and only the helpers that joined are waited for; a late one (its
