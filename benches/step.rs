@@ -1,5 +1,5 @@
-//! Criterion benchmark of one time step on the jammed benchmark packing (see `dem bench` for the
-//! ns-per-particle-step table).
+//! Criterion benchmarks of one time step and of one neighbour rebuild on the jammed benchmark
+//! packing (see `dem bench` for the ns-per-particle-step table).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dem::bench::{bench_world, BenchLaw};
@@ -20,5 +20,22 @@ fn step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, step);
+/// One neighbour rebuild (candidate search, carry of histories, wall candidates) on the jammed
+/// packing, outside a run (so on rayon's threads): `dem bench` prints what the rebuilds inside
+/// the timed runs cost (`rebuild ns/p`).
+fn rebuild(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rebuild");
+    group.sample_size(20);
+    for n in [1950, 50_000] {
+        let mut world = bench_world(n, BenchLaw::LudingFriction);
+        world.run(200).unwrap();
+        group.throughput(Throughput::Elements(world.particles.len() as u64));
+        group.bench_function(format!("LudingFriction/{n}"), |b| {
+            b.iter(|| world.rebuild_neighbours())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, step, rebuild);
 criterion_main!(benches);
