@@ -28,9 +28,8 @@
 //! every range left). On one thread it is one range, swept top down: nothing waits.
 //!
 //! While an owner's pair loop runs on block b, it asks the kick state of b − 1, the block it
-//! sweeps next, into L2 ([`crate::forces::Ahead`]), so that the kick finds it there: on one
-//! thread from [`crate::forces::PREFETCH_FROM`] particles on, on several from
-//! [`AHEAD_ON_THREADS_FROM`] (below, it made two-thread steps slower). A thief asks for nothing:
+//! sweeps next, into L2 ([`crate::forces::Ahead`]), so that the kick finds it there: from
+//! [`AHEAD_ON_THREADS_FROM`] particles on, on any number of threads. A thief asks for nothing:
 //! its next block is not known.
 //!
 //! The deferred lists (the shares of pairs whose j is in a later block, [`crate::forces`]) go
@@ -63,14 +62,18 @@ use crate::particles::Particles;
 use crate::wall_contacts::{self, WallPart, WallSide, WallSum};
 
 /// From this many particles on, every owner thread's pair loop asks its next block's kick state
-/// into L2 ([`crate::forces::Ahead`]; on one thread from [`crate::forces::PREFETCH_FROM`]).
-/// Two threads, `dem bench --threads 2 --repeat 3` in alternating runs with and without it
-/// (2026-12-15, 21:30–21:55 UTC, `--no-default-features`): 5·10⁴ disks +5 % (medians 16.8
-/// against 15.9 ns), 10⁵ and 2·10⁵ ±1 %, 5·10⁵ −7 %, 10⁶ −5 % (17.6 against 18.6 ns; 6 of 6
-/// runs). Up to 2026-12-15 the sweep dealt blocks one at a time beyond 4.5·10⁵ disks, where
-/// ranges without the prefetch had been 2–8 % slower (`benches/schedule-ab.patch`); with it,
-/// ranges are faster at every size, so they are used at every size.
-pub const AHEAD_ON_THREADS_FROM: usize = 300_000;
+/// into L2 ([`crate::forces::Ahead`]), on one thread as on several: the one-thread threshold
+/// ([`crate::forces::PREFETCH_FROM`]). On two threads it had been measured at 5·10⁴ disks +5 %
+/// (2026-12-15, 21:30–21:55 UTC: medians 16.8 against 15.9 ns), 10⁵ and 2·10⁵ ±1 %, 5·10⁵ −7 %,
+/// 10⁶ −5 %, and was used from 3·10⁵ on. Since the walls' contacts moved into the sweep and
+/// sweeps closed to late helpers, one binary switching the threshold by an environment
+/// variable, `dem bench --n N --threads 2 --repeat 3` in turns (2026-12-18, 02:38–02:50 UTC):
+/// 5·10⁴ −2 % (median of 10 paired rounds, 8 faster), 10⁵ −4 % (4 of 4), 2·10⁵ −5 % (3 of 3),
+/// 3·10⁴ ±1 % (3 rounds). Up to 2026-12-15 the sweep dealt blocks one at a time beyond
+/// 4.5·10⁵ disks, where ranges without the prefetch had been 2–8 % slower
+/// (`benches/schedule-ab.patch`); with it, ranges are faster at every size, so they are used at
+/// every size.
+pub const AHEAD_ON_THREADS_FROM: usize = forces::PREFETCH_FROM;
 
 /// What a sweep found.
 #[derive(Clone, Copy, Debug, Default)]
@@ -349,13 +352,9 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     // An owner sweeps b − 1 after b (`next` when b − 1 is still its own): b's pair loop asks
     // the kick state of b − 1 into L2 as it goes ([`forces::Ahead`]; when, module doc).
     let threads = rayon::current_num_threads().min(blocks);
-    let ahead_from = match threads {
-        1 => forces::PREFETCH_FROM,
-        _ => AHEAD_ON_THREADS_FROM,
-    };
     let kick_state = |b: usize, next: bool| -> Ahead {
         // (`next` means b − 1 is this thread's to take, so b > 0.)
-        if !next || n < ahead_from {
+        if !next || n < AHEAD_ON_THREADS_FROM {
             return Ahead::default();
         }
         let shared: Shared = shared; // the whole struct (Sync), not its fields
