@@ -116,10 +116,7 @@ impl PairList {
                 radius,
                 out,
             );
-            let last = blocks - 1;
-            (own.iter().map(|&[_, j]| j as usize / crate::forces::BLOCK))
-                .fold(b, usize::max)
-                .min(last)
+            reach_of(own, b, blocks)
         });
         self.pairs = pairs;
         self.history = history;
@@ -158,14 +155,10 @@ impl PairList {
     fn index_blocks(&mut self, n: usize) {
         let blocks = n.div_ceil(crate::forces::BLOCK).max(1);
         self.block_start = block_ranges(&self.pairs, blocks);
-        let block = crate::forces::BLOCK;
         self.block_reach = (0..blocks)
             .map(|b| {
                 let own = &self.pairs[self.block_start[b]..self.block_start[b + 1]];
-                own.iter()
-                    .map(|&[_, j]| j as usize / block)
-                    .fold(b, usize::max)
-                    .min(blocks - 1)
+                reach_of(own, b, blocks)
             })
             .collect();
         // A group is live where some history in it is not zero.
@@ -193,6 +186,15 @@ impl PairList {
 /// [`PairList::live`]: every block before it adds at most one partial group.
 pub fn group_start(pair_start: usize, b: usize) -> usize {
     pair_start / 8 + b
+}
+
+/// [`PairList::block_reach`] of block `b` (of `blocks`), whose pairs are `own`: the largest
+/// block of their j, b itself when none leaves it.
+fn reach_of(own: &[[u32; 2]], b: usize, blocks: usize) -> usize {
+    let block = crate::forces::BLOCK;
+    (own.iter().map(|&[_, j]| j as usize / block))
+        .fold(b, usize::max)
+        .min(blocks - 1)
 }
 
 /// Where each of `blocks` blocks starts in `pairs` (grouped by the block of their i), and the
