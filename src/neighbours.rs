@@ -161,14 +161,11 @@ impl PairList {
                 reach_of(own, b, blocks)
             })
             .collect();
-        // A group is live where some history in it is not zero.
         self.live = vec![0; self.group_start(blocks)];
         for b in 0..blocks {
             let own = &self.history[self.block_start[b]..self.block_start[b + 1]];
             let g0 = self.group_start(b);
-            for (g, group) in own.chunks(8).enumerate() {
-                self.live[g0 + g] = group.iter().any(|h| !h.is_zero()) as u8;
-            }
+            mark_live(own, &mut self.live[g0..]);
         }
     }
 
@@ -266,9 +263,14 @@ fn carry_block(
             out.force[k] = force[old];
         }
     }
-    // A group is live where some history in it is not zero.
-    for (g, group) in out.history.chunks(8).enumerate() {
-        out.live[g] = group.iter().any(|h| !h.is_zero()) as u8;
+    mark_live(out.history, out.live);
+}
+
+/// One block's [`PairList::live`] bytes from its histories (`live` from the block's first
+/// group): a group is live where some history in it is not zero.
+fn mark_live(history: &[PackedHistory], live: &mut [u8]) {
+    for (l, group) in live.iter_mut().zip(history.chunks(8)) {
+        *l = group.iter().any(|h| !h.is_zero()) as u8;
     }
 }
 

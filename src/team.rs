@@ -155,7 +155,7 @@ pub fn map<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync) -> Vec<T>
         .collect()
 }
 
-/// A lock whether or not a worker panicked holding it (a panic reaches the caller anyway).
+/// A lock whether or not a worker panicked holding it (the panic itself reaches the caller).
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
@@ -167,7 +167,7 @@ impl Team {
         // (one that has not joined by then never will: `join`).
         let erased: Published =
             Published(unsafe { std::mem::transmute::<Job<'_>, Job<'static>>(job) });
-        *self.job.lock().unwrap_or_else(|e| e.into_inner()) = Some(erased);
+        *lock(&self.job) = Some(erased);
         self.done.store(0, Ordering::Relaxed);
         let epoch = self.epoch.load(Ordering::Relaxed) + 1;
         self.entry.store(entry_tag(epoch), Ordering::Release);
@@ -189,10 +189,10 @@ impl Team {
         let wait = WaitAll(self);
         let mine = job();
         drop(wait);
-        if let Some(p) = self.panic.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        if let Some(p) = lock(&self.panic).take() {
             std::panic::resume_unwind(p);
         }
-        let mut results = self.results.lock().unwrap_or_else(|e| e.into_inner());
+        let mut results = lock(&self.results);
         results.drain(..).fold(mine, merge)
     }
 
@@ -232,26 +232,15 @@ impl Team {
             if !self.join(seen) {
                 continue;
             }
-            let job = self
-                .job
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .expect("a job is published before its epoch");
+            let job = lock(&self.job).expect("a job is published before its epoch");
             // SAFETY: this helper joined, so the publisher waits for its report before the job
             // ends (`run`).
             let out =
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe { (*job.0)() }));
             match out {
-                Ok(o) => self
-                    .results
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .push(o),
+                Ok(o) => lock(&self.results).push(o),
                 Err(p) => {
-                    self.panic
-                        .lock()
-                        .unwrap_or_else(|e| e.into_inner())
-                        .get_or_insert(p);
+                    lock(&self.panic).get_or_insert(p);
                 }
             }
             self.done.fetch_add(1, Ordering::AcqRel);
