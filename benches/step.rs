@@ -12,7 +12,7 @@ fn step(c: &mut Criterion) {
         (1950, BenchLaw::LinearFrictionless),
         (50_000, BenchLaw::LudingFriction),
     ] {
-        let mut world = bench_world(n, law);
+        let mut world = bench_world(n, law).expect("the benchmark world builds");
         world.run(200).unwrap();
         group.throughput(Throughput::Elements(world.particles.len() as u64));
         group.bench_function(format!("{law:?}/{n}"), |b| b.iter(|| world.step().unwrap()));
@@ -27,7 +27,8 @@ fn rebuild(c: &mut Criterion) {
     let mut group = c.benchmark_group("rebuild");
     group.sample_size(20);
     for n in [1950, 50_000] {
-        let mut world = bench_world(n, BenchLaw::LudingFriction);
+        let mut world =
+            bench_world(n, BenchLaw::LudingFriction).expect("the benchmark world builds");
         world.run(200).unwrap();
         group.throughput(Throughput::Elements(world.particles.len() as u64));
         group.bench_function(format!("LudingFriction/{n}"), |b| {

@@ -95,14 +95,19 @@ fn settings() -> Settings {
 /// A jammed packing of `n` disks in a box, returned with the box size (m). Packings up to
 /// 4000 disks are made by the paper's preparation (frictionless isotropic compression at
 /// p = 100 N/m until relaxed); larger ones tile such a packing. The result is cached in the
-/// system's temporary folder (it costs some seconds to make).
-pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
+/// system's temporary folder (it costs some seconds to make). Fails for `n` = 0, and names the
+/// size if its preparation does not relax.
+pub fn jammed_packing(n: usize, seed: u64) -> anyhow::Result<(Particles, DVec2)> {
+    anyhow::ensure!(
+        n > 0,
+        "a benchmark packing needs at least one disk (got --n 0): give --n 1 or more"
+    );
     if n <= MAX_TILE {
         return compressed_tile(n, seed);
     }
     let k = (n as f64 / 2000.0).sqrt().ceil() as usize;
     let tile_n = (n as f64 / (k * k) as f64).round() as usize;
-    let (tile, size) = compressed_tile(tile_n, seed);
+    let (tile, size) = compressed_tile(tile_n, seed)?;
     let mut out = Particles::default();
     for ty in 0..k {
         for tx in 0..k {
@@ -118,19 +123,34 @@ pub fn jammed_packing(n: usize, seed: u64) -> (Particles, DVec2) {
             }
         }
     }
-    (out, size * k as f64)
+    Ok((out, size * k as f64))
 }
 
-fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
+/// Area fractions at which the disks are placed before the compression, the first that holds
+/// them all: 0.38, the packing every size above a few hundred disks gets; random sequential
+/// addition into the small boxes of some small `n` (a few tens of disks, the last ones large)
+/// runs out of room there, and those start looser.
+const PLACEMENT_FRACTIONS: [f64; 5] = [0.38, 0.34, 0.30, 0.26, 0.22];
+
+fn compressed_tile(n: usize, seed: u64) -> anyhow::Result<(Particles, DVec2)> {
     let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v7.csv"));
     if let Some(found) = read_cache(&cache) {
-        return found;
+        return Ok(found);
     }
     let mean_a2 = (RADII[0] * RADII[0] + RADII[0] * RADII[1] + RADII[1] * RADII[1]) / 3.0;
-    let side = (n as f64 * std::f64::consts::PI * mean_a2 / 0.38).sqrt();
-    let (pos, rad) =
-        generate::random_disks(n, RADII[0], RADII[1], DVec2::ZERO, DVec2::splat(side), seed)
-            .expect("a box at area fraction 0.38 holds the disks");
+    let placed = PLACEMENT_FRACTIONS.iter().find_map(|&fraction| {
+        let side = (n as f64 * std::f64::consts::PI * mean_a2 / fraction).sqrt();
+        let lo_hi = (DVec2::ZERO, DVec2::splat(side));
+        let disks = generate::random_disks(n, RADII[0], RADII[1], lo_hi.0, lo_hi.1, seed);
+        disks.ok().map(|d| (side, d))
+    });
+    let Some((side, (pos, rad))) = placed else {
+        anyhow::bail!(
+            "could not place {n} disks for the benchmark packing at area fraction {} or less: \
+             give another --n",
+            PLACEMENT_FRACTIONS[PLACEMENT_FRACTIONS.len() - 1]
+        );
+    };
     let mut p = Particles::default();
     for (x, a) in pos.into_iter().zip(rad) {
         p.push(
@@ -164,11 +184,15 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         check_every: 2_000,
         max_steps: 2_000_000,
     };
-    let relaxed = prepare::compress_box(&mut world, &compression, &mut crate::monitor::Unwatched)
-        .expect("the benchmark packing compresses");
-    assert!(
+    let relaxed =
+        prepare::compress_box(&mut world, &compression, &mut crate::monitor::Unwatched)
+            .map_err(|d| anyhow::anyhow!("the benchmark packing of {n} disks blew up: {d}"))?;
+    anyhow::ensure!(
         relaxed.converged,
-        "the benchmark packing relaxes: {relaxed:?}"
+        "the benchmark packing of {n} disks did not relax in {} steps (kinetic ratio {:e}): \
+         give another --n",
+        relaxed.steps,
+        relaxed.kinetic_ratio
     );
     let s = DVec2::new(world.walls[1].point().x, world.walls[3].point().y);
     // Always hand out the packing as the cache holds it (positions, radii, masses; at rest), so
@@ -179,23 +203,18 @@ fn compressed_tile(n: usize, seed: u64) -> (Particles, DVec2) {
         rest.push(p.pos[i], DVec2::ZERO, 0.0, p.radius[i], p.mass[i]);
     }
     write_cache(&cache, &rest, s);
-    (rest, s)
+    Ok((rest, s))
 }
 
 fn read_cache(path: &std::path::Path) -> Option<(Particles, DVec2)> {
     let text = std::fs::read_to_string(path).ok()?;
     let mut lines = text.lines();
-    let head: Vec<f64> = lines
-        .next()?
-        .split(',')
-        .map(|v| v.parse().ok())
-        .collect::<Option<_>>()?;
+    let numbers = |l: &str| -> Option<Vec<f64>> { l.split(',').map(|v| v.parse().ok()).collect() };
+    // A cache that does not read as one (another version's, a damaged one) is made anew.
+    let head = numbers(lines.next()?).filter(|h| h.len() == 2)?;
     let mut p = Particles::default();
     for l in lines {
-        let v: Vec<f64> = l
-            .split(',')
-            .map(|v| v.parse().ok())
-            .collect::<Option<_>>()?;
+        let v = numbers(l).filter(|v| v.len() == 4)?;
         p.push(DVec2::new(v[0], v[1]), DVec2::ZERO, 0.0, v[2], v[3]);
     }
     Some((p, DVec2::new(head[0], head[1])))
@@ -225,7 +244,7 @@ fn write_cache(path: &std::path::Path, p: &Particles, size: DVec2) {
 /// LAMMPS comparison (`benches/lammps/compare.py`) reads it, so both codes run the same disks.
 pub fn write_packing(n: usize, path: &std::path::Path) -> anyhow::Result<()> {
     use anyhow::Context;
-    let (p, size) = jammed_packing(n, 1);
+    let (p, size) = jammed_packing(n, 1)?;
     std::fs::write(path, packing_text(&p, size)).with_context(|| {
         format!(
             "could not write the packing to {} (--packing-out): give a path in a writable folder",
@@ -234,11 +253,12 @@ pub fn write_packing(n: usize, path: &std::path::Path) -> anyhow::Result<()> {
     })
 }
 
-/// The benchmark world: the jammed packing of `n` disks between fixed walls, with `law`.
-pub fn bench_world(n: usize, law: BenchLaw) -> World {
-    let (p, size) = jammed_packing(n, 1);
+/// The benchmark world: the jammed packing of `n` disks between fixed walls, with `law`
+/// (errors as [`jammed_packing`]).
+pub fn bench_world(n: usize, law: BenchLaw) -> anyhow::Result<World> {
+    let (p, size) = jammed_packing(n, 1)?;
     let law = law.law();
-    World::new(p, box_walls(size, law), law, settings())
+    Ok(World::new(p, box_walls(size, law), law, settings()))
 }
 
 /// Result of one timing.
@@ -267,34 +287,37 @@ pub struct Timing {
 /// Times `repeat` consecutive runs of `steps` steps (after `steps/10` warm-up steps) and reports
 /// the fastest as `ns_per_particle_step` and the median as `ns_median`: on a shared machine the
 /// fastest run is the one least disturbed by other work, the median says how much there was.
+/// A run that blows up (a defect: the scene is stable) ends it with the diagnosis.
 pub fn time_steps_repeated(
     world: &mut World,
     steps: u64,
     repeat: usize,
     watch: &mut dyn crate::monitor::Monitor,
-) -> Timing {
-    world
-        .run(steps / 10)
-        .expect("the benchmark scene is stable");
+) -> anyhow::Result<Timing> {
+    let n = world.particles.len();
+    let blew_up = |d: crate::diagnostics::Diagnosis| {
+        anyhow::anyhow!(
+            "the benchmark scene of {n} disks blew up (a defect: please report it): {d}"
+        )
+    };
+    world.run(steps / 10).map_err(blew_up)?;
     let (builds, build_seconds) = (world.neighbour_builds, world.neighbour_build_seconds);
     let context = crate::monitor::Context {
         phase: crate::monitor::Phase::Run,
         reference: None,
     };
-    let n = world.particles.len();
     let per = |secs: f64| secs * 1e9 / (steps as f64 * n as f64);
     let mut times: Vec<f64> = (0..repeat.max(1))
         .map(|_| {
             let start = Instant::now();
-            crate::monitor::run(world, steps, watch, &context)
-                .expect("the benchmark scene is stable");
-            start.elapsed().as_secs_f64()
+            crate::monitor::run(world, steps, watch, &context).map_err(blew_up)?;
+            Ok(start.elapsed().as_secs_f64())
         })
-        .collect();
+        .collect::<anyhow::Result<_>>()?;
     times.sort_by(f64::total_cmp);
     let timed_builds = world.neighbour_builds - builds;
     let seconds_per_build = (world.neighbour_build_seconds - build_seconds) / timed_builds as f64;
-    Timing {
+    Ok(Timing {
         particles: n,
         steps,
         threads: rayon::current_num_threads(),
@@ -303,5 +326,5 @@ pub fn time_steps_repeated(
         contacts_per_particle: world.contact_count() as f64 / n as f64,
         neighbour_builds: timed_builds / times.len() as u64,
         ns_per_particle_rebuild: seconds_per_build * 1e9 / n as f64,
-    }
+    })
 }

@@ -820,18 +820,18 @@ fn run_bench(
             let steps = steps.min((2e8 / n as f64) as u64).max(100);
             for &t in threads {
                 let pool = thread_pool(Some(t))?;
-                let (timing, bytes) = pool.install(|| {
+                let (timing, bytes) = pool.install(|| -> anyhow::Result<_> {
                     let before = resident_bytes();
-                    let mut world = bench::bench_world(n, law);
+                    let mut world = bench::bench_world(n, law)?;
                     let timing = bench::time_steps_repeated(
                         &mut world,
                         steps,
                         repeat,
                         &mut crate::monitor::Unwatched,
-                    );
+                    )?;
                     // The world's memory: resident set now less before it was built.
-                    (timing, resident_bytes().saturating_sub(before))
-                });
+                    Ok((timing, resident_bytes().saturating_sub(before)))
+                })?;
                 let recorded = match record_every {
                     Some(k) => {
                         let (t, frames) =
@@ -889,7 +889,7 @@ fn bench_recording(
     {
         use crate::monitor::{Cadence, Display};
         use crate::record::{Options, Recorder, Sink};
-        let mut world = bench::bench_world(n, law);
+        let mut world = bench::bench_world(n, law)?;
         let path = std::env::temp_dir().join(format!("dem-bench-{}-{n}.rrd", std::process::id()));
         let options = Options {
             sinks: vec![Sink::Save(path.clone())],
@@ -905,6 +905,7 @@ fn bench_recording(
         let mut rec = Recorder::start_named(&options, "bench", "`dem bench` scene", &world)?;
         let t = bench::time_steps_repeated(&mut world, steps, repeat, &mut rec);
         let report = rec.finish()?;
+        let t = t?;
         let _ = std::fs::remove_file(&path);
         Ok((t, (report.frames_sent, report.frames_dropped)))
     }

@@ -297,7 +297,8 @@ fn the_packing_written_for_lammps_is_the_packing_the_bench_steps() {
             [v[0], v[1], v[2], v[3]].map(f64::to_bits)
         })
         .collect();
-    let w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingFriction);
+    let w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingFriction)
+        .expect("the benchmark world builds");
     let p = &w.particles;
     let mut stepped: Vec<[u64; 4]> = (0..p.len())
         .map(|i| [p.pos[i].x, p.pos[i].y, p.radius[i], p.mass[i]].map(f64::to_bits))
@@ -332,6 +333,56 @@ fn a_packing_out_with_several_sizes_is_refused() {
     assert!(
         err.contains("give one --n") && !err.contains("panicked"),
         "{err}"
+    );
+}
+
+#[test]
+fn a_bench_of_no_disks_is_refused_and_a_few_disks_are_timed() {
+    // `--n 0` is refused by name; sizes whose first placement runs out of room (8 and 33 disks
+    // at area fraction 0.38, once a panic) start looser and are timed like any other.
+    let out = dem()
+        .args(["bench", "--n", "0", "--threads", "1", "--steps", "100"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "refused");
+    let err = stderr(&out);
+    assert!(
+        err.contains("--n 0") && err.contains("--n 1 or more") && !err.contains("panicked"),
+        "{err}"
+    );
+    for n in [8, 33] {
+        let (p, size) = dem::bench::jammed_packing(n, 1).expect("a few disks pack");
+        assert_eq!(p.len(), n);
+        // Pressed against the walls at 100 N/m a disk overlaps them by about 4 µm (0.2 N on
+        // k1 = 5e4 N/m), under 1 % of the smallest radius: 5 % of its radius is room enough.
+        for i in 0..n {
+            let (x, a) = (p.pos[i], 0.95 * p.radius[i]);
+            assert!(
+                x.x >= a && x.y >= a && x.x <= size.x - a && x.y <= size.y - a,
+                "disk {i} of {n} inside the box"
+            );
+        }
+    }
+    let out = dem()
+        .args([
+            "bench",
+            "--n",
+            "8,33",
+            "--threads",
+            "1",
+            "--steps",
+            "100",
+            "--repeat",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        table.lines().count(),
+        3,
+        "a header and a line per size: {table}"
     );
 }
 

@@ -219,7 +219,8 @@ fn a_world_of_many_blocks_without_walls_or_gravity_keeps_its_momentum() {
     // momentum, which only rounding may change here (checked: dropping one share per source
     // block and target changes it by 5 % of Σ m|v|).
     // A jammed packing of six blocks set free: it expands and its disks collide.
-    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction);
+    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction)
+        .expect("the benchmark world builds");
     w.walls.clear();
     w.settings.gravity = DVec2::ZERO;
     let mut rng = Rng::new(8);
@@ -256,7 +257,8 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
     // comes, while other blocks are still in their pair loops) and the separate passes must
     // add them in the same fixed order, on one thread or several (four threads over six
     // blocks: ranges of one or two blocks, so many lists reach into ranges above their own).
-    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction);
+    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction)
+        .expect("the benchmark world builds");
     stir(&mut w, 5);
     let block = |k: u32| k as usize / dem::forces::BLOCK;
     let p = &w.particles;
@@ -292,7 +294,8 @@ fn a_world_where_every_thread_prefetches_its_next_block_gives_bit_identical_resu
     // the same results, bit for bit, on any number of threads (four on two cores: threads
     // preempted mid-sweep) and as single steps, which do not sweep.
     let n = dem::block_pass::AHEAD_ON_THREADS_FROM + 20_000;
-    let mut w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingCohesionFriction);
+    let mut w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingCohesionFriction)
+        .expect("the benchmark world builds");
     assert!(w.particles.len() > dem::block_pass::AHEAD_ON_THREADS_FROM);
     stir(&mut w, 9);
     let steps = 60;

@@ -11,7 +11,7 @@ use dem::DVec2;
 /// tangential springs and some slide.
 fn shaken() -> World {
     use dem::bench::{bench_world, BenchLaw};
-    let mut w = bench_world(6000, BenchLaw::LudingFriction);
+    let mut w = bench_world(6000, BenchLaw::LudingFriction).expect("the benchmark world builds");
     let mut rng = dem::scenario::generate::Rng::new(7);
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;

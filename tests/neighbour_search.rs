@@ -33,7 +33,7 @@ fn cell_lists_handle_a_sparse_far_flung_scene() {
 #[test]
 fn the_verlet_list_sees_every_contact_a_fresh_search_would() {
     use dem::bench::{bench_world, BenchLaw};
-    let mut w = bench_world(1950, BenchLaw::LudingFriction);
+    let mut w = bench_world(1950, BenchLaw::LudingFriction).expect("the benchmark world builds");
     // Shake it: give every particle a random velocity so the list must be rebuilt.
     let mut rng = dem::scenario::generate::Rng::new(5);
     for v in &mut w.particles.vel {
@@ -65,7 +65,7 @@ fn the_verlet_list_sees_every_contact_a_fresh_search_would() {
 /// A shaken 6000-disk packing (three blocks of the pair loop) with friction.
 fn shaken(seed: u64) -> dem::world::World {
     use dem::bench::{bench_world, BenchLaw};
-    let mut w = bench_world(6000, BenchLaw::LudingFriction);
+    let mut w = bench_world(6000, BenchLaw::LudingFriction).expect("the benchmark world builds");
     let mut rng = dem::scenario::generate::Rng::new(seed);
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.5;

@@ -9,7 +9,8 @@ use dem::DVec2;
 /// The jammed benchmark packing, cohesive and frictional, with random velocities, a cosine
 /// top wall and a stress-controlled right wall.
 fn scene(n: usize) -> World {
-    let mut w = bench_world(n, BenchLaw::LudingCohesionFriction);
+    let mut w =
+        bench_world(n, BenchLaw::LudingCohesionFriction).expect("the benchmark world builds");
     let mut rng = Rng::new(9);
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.2;
