@@ -127,24 +127,24 @@ pub enum Command {
     /// Time the step on a jammed packing; prints ns per particle-step.
     Bench {
         /// Particle counts (comma separated).
-        #[arg(long, value_delimiter = ',', default_value = "1950,50000")]
+        #[arg(long, value_delimiter = ',', default_value = "1950,50000", value_parser = at_least_one::<usize>)]
         n: Vec<usize>,
         /// Thread counts (comma separated).
-        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = at_least_one::<usize>)]
         threads: Vec<usize>,
         /// Steps to time (per measurement; scaled down for large N to keep runs short).
-        #[arg(long, default_value_t = 20_000)]
+        #[arg(long, default_value_t = 20_000, value_parser = at_least_one::<u64>)]
         steps: u64,
         /// Contact laws (comma separated).
         #[arg(long, value_delimiter = ',', default_value = "luding-friction")]
         law: Vec<BenchLaw>,
         /// Also time each case recording a frame every STEPS steps to a scratch .rrd, and print
         /// the cost of recording.
-        #[arg(long, value_name = "STEPS")]
+        #[arg(long, value_name = "STEPS", value_parser = at_least_one::<u64>)]
         record_every: Option<u64>,
         /// Time each case this many times (consecutive runs of --steps steps) and report the
         /// fastest and the median.
-        #[arg(long, default_value_t = 3)]
+        #[arg(long, default_value_t = 3, value_parser = at_least_one::<usize>)]
         repeat: usize,
         /// The pair loop's machine code, at best (default: the best this CPU has; the choice
         /// changes the speed only, never a result).
@@ -155,6 +155,20 @@ pub enum Command {
         #[arg(long, value_name = "FILE")]
         packing_out: Option<PathBuf>,
     },
+}
+
+/// A count of one or more (`dem bench`'s sizes, threads, steps and repeats): 0 is refused,
+/// clap naming the flag.
+fn at_least_one<T>(text: &str) -> Result<T, String>
+where
+    T: std::str::FromStr + PartialEq + From<u8>,
+    T::Err: std::fmt::Display,
+{
+    match text.parse::<T>() {
+        Ok(v) if v == T::from(0) => Err("give 1 or more".into()),
+        Ok(v) => Ok(v),
+        Err(e) => Err(format!("{e}: give a whole number, 1 or more")),
+    }
 }
 
 /// The studies of `dem study`.

@@ -338,7 +338,7 @@ fn a_packing_out_with_several_sizes_is_refused() {
 
 #[test]
 fn a_bench_of_no_disks_is_refused_and_a_few_disks_are_timed() {
-    // `--n 0` is refused by name; sizes whose first placement runs out of room (8 and 33 disks
+    // `--n 0` is refused by name (once a run of two million steps, then a panic); sizes whose first placement runs out of room (8 and 33 disks
     // at area fraction 0.38, once a panic) start looser and are timed like any other.
     let out = dem()
         .args(["bench", "--n", "0", "--threads", "1", "--steps", "100"])
@@ -347,7 +347,7 @@ fn a_bench_of_no_disks_is_refused_and_a_few_disks_are_timed() {
     assert!(!out.status.success(), "refused");
     let err = stderr(&out);
     assert!(
-        err.contains("--n 0") && err.contains("--n 1 or more") && !err.contains("panicked"),
+        err.contains("'0' for '--n") && err.contains("give 1 or more") && !err.contains("panicked"),
         "{err}"
     );
     for n in [8, 33] {
