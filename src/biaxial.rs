@@ -34,6 +34,13 @@ pub struct Loading {
     pub area_fraction_prepared: f64,
     /// Rows so far.
     pub rows: Vec<Row>,
+    /// [`loading_key`] of the scenario that ran it (empty in restart files written before it
+    /// was kept: not checked).
+    #[serde(default)]
+    pub scenario_key: String,
+    /// The step at which the run that saved it blew up, if it did: such a state is not resumed.
+    #[serde(default)]
+    pub blew_up_at: Option<u64>,
 }
 
 /// How a biaxial run ended.
@@ -66,8 +73,30 @@ pub fn preparation_key(s: &Scenario) -> String {
         "version": 2,
     })
     .to_string();
+    fnv1a(&key)
+}
+
+/// A stable key of everything a loading's trajectory depends on but its length: the
+/// preparation, the law, the loading (pressure, period, final strain, the side wall's mass and
+/// damping), the time step and the rows' interval. A restart file is resumed only by a scenario
+/// of the same key (a longer `duration` continues the loading).
+pub fn loading_key(s: &Scenario) -> String {
+    let b = spec(s);
+    let key = serde_json::json!({
+        "preparation": preparation_key(s),
+        "law": serde_json::to_value(s.law).unwrap_or_default(),
+        "pressure": b.pressure, "period": b.period, "final_strain": b.final_strain,
+        "wall_mass": b.wall_mass, "wall_damping": b.wall_damping,
+        "dt": s.dt, "output_every": s.output_every,
+    })
+    .to_string();
+    fnv1a(&key)
+}
+
+/// FNV-1a of `text`, as 16 hex digits.
+fn fnv1a(text: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for byte in key.bytes() {
+    for byte in text.bytes() {
         h ^= byte as u64;
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
@@ -105,18 +134,7 @@ pub fn prepared_watched(
         return Ok(w);
     }
     let b = spec(s);
-    // The preparation's wall damping is integrated explicitly: stable for γ Δt/m_w < 2.
-    let c = preparation_damping(s) * s.dt / b.wall_mass;
-    anyhow::ensure!(
-        c < 2.0,
-        "{}: field `biaxial.preparation_speed`: the preparation's wall damping p·L/speed = {:.3e} kg/s on walls of {:e} kg is unstable at dt = {:e} s (damping·dt/mass = {c:.2} ≥ 2)\n  fix: raise biaxial.wall_mass to at least {:.2e} kg or preparation_speed to at least {:.3} m/s",
-        s.path.display(),
-        preparation_damping(s),
-        b.wall_mass,
-        s.dt,
-        b.wall_mass * c / 1.9,
-        preparation_speed(s) * c / 1.9
-    );
+    // (The walls' explicit damping, γ Δt/m_w < 2, is checked with the scenario.)
     let mut w = s.world();
     w.law = preparation_law(&s.law);
     let c = Compression {
@@ -140,7 +158,8 @@ pub fn prepared_watched(
     );
     let relaxed = prepare::compress_box(&mut w, &c, watch).map_err(|d| {
         watch.event(&w, Level::Error, &format!("the preparation blew up: {d}"));
-        anyhow::anyhow!("the preparation blew up: {d}")
+        // The diagnosis stays in the error, so that `dem` exits with 3 for it as for a loading's.
+        anyhow::Error::new(d).context("the preparation blew up")
     })?;
     watch.event(
         &w,
@@ -165,15 +184,24 @@ pub fn prepared_watched(
 
 /// The closing speed of the preparation's last stage, m/s (see `BiaxialSpec::preparation_speed`).
 pub fn preparation_speed(s: &Scenario) -> f64 {
-    let b = spec(s);
+    preparation_speed_of(spec(s))
+}
+
+/// [`preparation_speed`] from the `[biaxial]` table.
+pub fn preparation_speed_of(b: &BiaxialSpec) -> f64 {
     b.preparation_speed
         .unwrap_or((0.1 * b.pressure / 100.0).clamp(0.02, 0.5))
 }
 
 /// The preparation's wall damping γ = p·L/speed with L the box side at area fraction 0.75, kg/s.
 pub fn preparation_damping(s: &Scenario) -> f64 {
-    let side = (s.particles.total_area() / 0.75).sqrt();
-    spec(s).pressure * side / preparation_speed(s)
+    preparation_damping_of(spec(s), s.particles.total_area())
+}
+
+/// [`preparation_damping`] from the `[biaxial]` table and the particles' total area, m².
+pub fn preparation_damping_of(b: &BiaxialSpec, particle_area: f64) -> f64 {
+    let side = (particle_area / 0.75).sqrt();
+    b.pressure * side / preparation_speed_of(b)
 }
 
 /// Turns a prepared world into the start of loading: the scenario's law (friction, cohesion),
@@ -206,6 +234,8 @@ pub fn start_loading(mut w: World, s: &Scenario) -> (World, Loading) {
         step0: w.step,
         area_fraction_prepared: state.area_fraction,
         rows: Vec::new(),
+        scenario_key: loading_key(s),
+        blew_up_at: None,
     };
     (w, loading)
 }
@@ -267,13 +297,29 @@ pub fn run_watched(
     let (mut w, mut loading, mut series) = match resume {
         Some(path) => {
             let (w, extra) = restart::load_with(path)?;
-            let loading: Loading = serde_json::from_value(
-                extra.context("the restart file holds no biaxial loading state")?,
-            )?;
+            let loading: Loading = serde_json::from_value(extra.with_context(|| {
+                format!("{} holds no biaxial loading state: resume with the restart.json of a biaxial run", path.display())
+            })?)?;
+            if let Some(step) = loading.blew_up_at {
+                anyhow::bail!(
+                    "{}: the run that wrote it blew up at step {step}; resumed, it would start from the failed state\n  fix: mend what its diagnosis names (e.g. a smaller dt) and run again without --resume",
+                    path.display()
+                );
+            }
+            anyhow::ensure!(
+                loading.scenario_key.is_empty() || loading.scenario_key == loading_key(s),
+                "{}: written by another scenario (or by this one before its particles, law, loading, time step or output interval changed)\n  fix: resume with the scenario that wrote it (only its duration may grow), or run this one without --resume",
+                path.display()
+            );
             let series = std::fs::OpenOptions::new()
                 .append(true)
                 .open(&series_path)
-                .with_context(|| format!("cannot append to {}", series_path.display()))?;
+                .with_context(|| {
+                    format!(
+                        "cannot append to {}\n  fix: give --out the folder of the run being resumed (the one holding its series.csv and restart.json)",
+                        series_path.display()
+                    )
+                })?;
             (w, loading, std::io::BufWriter::new(series))
         }
         None => {
@@ -372,6 +418,9 @@ pub fn run_watched(
         End::BlewUp(d) => watch.event(&w, Level::Error, &format!("blew up: {d}")),
     }
     bar.finish_and_clear();
+    if let End::BlewUp(d) = &end {
+        loading.blew_up_at = Some(d.step);
+    }
     restart::save_with(
         &w,
         Some(serde_json::to_value(&loading)?),

@@ -209,6 +209,17 @@ impl RecordArgs {
     pub fn wanted(&self) -> bool {
         self.save.is_some() || self.spawn || self.connect.is_some()
     }
+    /// The first flag that shapes a recording, given without one asked for (it would do
+    /// nothing).
+    pub fn orphan(&self) -> Option<&'static str> {
+        let given = [
+            ("--record-every", self.record_every.is_some()),
+            ("--record-dt", self.record_dt.is_some()),
+            ("--colour", self.colour.is_some()),
+        ];
+        let first = given.iter().find(|(_, set)| *set).map(|(flag, _)| *flag);
+        first.filter(|_| !self.wanted())
+    }
 }
 
 /// Parses the command line and runs it.
@@ -218,7 +229,16 @@ pub fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            // A bad sweep file is bad input, as a bad scenario (`bad_input`): 2; a blow-up
+            // (the preparation's, say) 3, as a run's.
+            let is = |f: fn(&(dyn std::error::Error + 'static)) -> bool| e.chain().any(f);
+            if is(|c| c.is::<crate::sweep::BadSweep>()) {
+                ExitCode::from(2)
+            } else if is(|c| c.is::<crate::diagnostics::Diagnosis>()) {
+                ExitCode::from(3)
+            } else {
+                ExitCode::from(1)
+            }
         }
     };
     if std::env::var_os("DEM_STATS").is_some() {
@@ -284,6 +304,9 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 record.record_every != Some(0),
                 "--record-every 0: give the steps between frames, at least 1"
             );
+            if let Some(flag) = record.orphan() {
+                anyhow::bail!("{flag} shapes a recording, but none is asked for: add --save FILE.rrd, --spawn or --connect (or drop {flag})");
+            }
             anyhow::ensure!(
                 scenario.spec.biaxial.is_some() || (resume.is_none() && prep_cache.is_none()),
                 "--resume and --prep-cache apply to [biaxial] scenarios only"

@@ -44,6 +44,14 @@ pub enum Failure {
         /// First particle with a non-finite state.
         particle: u32,
     },
+    /// The mechanical energy is infinite or NaN while every state is finite: a speed or a load
+    /// beyond what f64 holds squared (e.g. gravity of 1e300 m/s²).
+    EnergyNotFinite {
+        /// The fastest particle.
+        particle: u32,
+        /// Its speed, m/s.
+        speed: f64,
+    },
     /// The energy rose although nothing put it in.
     EnergyGrowth {
         /// Mechanical energy now minus at the start minus the work put in, J.
@@ -105,6 +113,14 @@ impl fmt::Display for Diagnosis {
             }
             Failure::NotFinite { particle } => {
                 write!(f, "particle {particle} has a non-finite position or velocity (NaN/inf)")?
+            }
+            Failure::EnergyNotFinite { particle, speed } => {
+                return write!(
+                    f,
+                    "the mechanical energy is not finite (its terms overflow f64); the fastest particle, {particle}, \
+                     moves at {speed:.3e} m/s.\n  fix: look for an absurd load or speed in the scenario (gravity, \
+                     pressures, wall speeds, initial velocities and spins) and give it a physical value"
+                )
             }
             Failure::EnergyGrowth { excess, scale } => write!(
                 f,

@@ -55,7 +55,7 @@ pub fn load_with(path: &Path) -> anyhow::Result<(World, Option<serde_json::Value
         .with_context(|| format!("cannot read the restart file {}", path.display()))?;
     let file: RestartFile = serde_json::from_str(&text).with_context(|| {
         format!(
-            "{} is not a dem restart file ({FORMAT}); make one with `dem prepare` or `dem run --restart-out`",
+            "{} is not a dem restart file ({FORMAT}); `dem run SCENARIO --out OUT` writes one (OUT/restart.json)",
             path.display()
         )
     })?;

@@ -60,14 +60,40 @@ pub struct Sweep {
 
 /// Reads a sweep file and checks every run's scenario.
 pub fn load(path: &Path) -> anyhow::Result<Sweep> {
+    read(path).map_err(|e| BadSweep(format!("{e:#}")).into())
+}
+
+/// A sweep file (or its base scenario) that cannot be run; the message names the file, the
+/// line where there is one, and the fix. `dem` exits with 2 for it, as for a bad scenario.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadSweep(String);
+
+/// `path:line: message` of a TOML error (the line of its span, when it has one).
+fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
+    match e.span() {
+        Some(span) => {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            format!("{}:{line}: {}", path.display(), e.message())
+        }
+        None => format!("{}: {}", path.display(), e.message()),
+    }
+}
+
+fn read(path: &Path) -> anyhow::Result<Sweep> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the sweep file {}", path.display()))?;
-    let spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", path.display(), e.message()))?;
+    let spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", toml_error(path, &text, &e)))?;
+    anyhow::ensure!(
+        !spec.runs.is_empty(),
+        "{}: no [[run]] tables: nothing to sweep\n  fix: add [[run]] tables, each with a name and any of pressure, mu, kc, period, final_strain, seed",
+        path.display()
+    );
     let base = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
     let base_text = std::fs::read_to_string(&base)
         .with_context(|| format!("{}: cannot read base = {}", path.display(), base.display()))?;
     let base_spec: ScenarioSpec = toml::from_str(&base_text)
-        .map_err(|e| anyhow::anyhow!("{}: {}", base.display(), e.message()))?;
+        .map_err(|e| anyhow::anyhow!("{}", toml_error(&base, &base_text, &e)))?;
     anyhow::ensure!(
         base_spec.biaxial.is_some(),
         "{}: base {} has no [biaxial] section\n  fix: a sweep varies a biaxial test",

@@ -847,6 +847,16 @@ impl World {
         }
         let e = self.energies();
         let total = e.total();
+        if !total.is_finite() {
+            let speed = |i: usize| p.vel[i].x.hypot(p.vel[i].y); // no overflow of v²
+            let fastest = (0..p.len())
+                .max_by(|&a, &b| speed(a).total_cmp(&speed(b)))
+                .unwrap_or(0);
+            return Err(self.diagnosis(Failure::EnergyNotFinite {
+                particle: p.id_of(fastest),
+                speed: if p.is_empty() { 0.0 } else { speed(fastest) },
+            }));
+        }
         let (e0, w0) = *self.initial_energy.get_or_insert((total, self.work_in));
         let work = self.work_in - w0;
         let positive = e.kinetic + e.rotational + e.elastic + e.walls;

@@ -175,6 +175,49 @@ fn a_loading_stopped_and_resumed_from_its_restart_file_ends_bit_identically() {
 }
 
 #[test]
+fn a_restart_file_is_resumed_only_by_its_own_scenario_and_never_after_a_blow_up() {
+    let text = std::fs::read_to_string(data("small-biaxial-fast.toml")).unwrap();
+    let with = |from: &str, to: &str| {
+        assert!(text.contains(from), "test setup: `{from}`");
+        Scenario::from_text(data("small-biaxial-fast.toml"), &text.replacen(from, to, 1)).unwrap()
+    };
+    let short = with(
+        "output_interval = 4e-4",
+        "output_interval = 4e-4\nduration = 1.6e-3",
+    );
+    let out = scratch("resume-guard");
+    let (prep, stop) = (out.join("prep"), AtomicBool::new(false));
+    let part = out.join("part");
+    biaxial::run(&short, &part, &prep, None, &stop, false).unwrap();
+    let restart = part.join("restart.json");
+    // Another friction: refused, nothing appended.
+    let rows = std::fs::read_to_string(part.join("series.csv")).unwrap();
+    let other = with("mu = 0.5", "mu = 0.3");
+    let e = biaxial::run(&other, &part, &prep, Some(&restart), &stop, false).unwrap_err();
+    assert!(
+        format!("{e:#}").contains("written by another scenario"),
+        "{e:#}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(part.join("series.csv")).unwrap(),
+        rows
+    );
+    // The same scenario, longer: resumed.
+    let longer = with(
+        "output_interval = 4e-4",
+        "output_interval = 4e-4\nduration = 2.4e-3",
+    );
+    biaxial::run(&longer, &part, &prep, Some(&restart), &stop, false).unwrap();
+    // A state saved by a run that blew up: refused.
+    let mut state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&restart).unwrap()).unwrap();
+    state["experiment"]["blew_up_at"] = serde_json::json!(12345);
+    std::fs::write(&restart, state.to_string()).unwrap();
+    let e = biaxial::run(&longer, &part, &prep, Some(&restart), &stop, false).unwrap_err();
+    assert!(format!("{e:#}").contains("blew up at step 12345"), "{e:#}");
+}
+
+#[test]
 fn two_shards_merged_equal_the_whole_sweep() {
     let sweep = dem::sweep::load(&data("small-sweep.toml")).unwrap();
     let stop = AtomicBool::new(false);

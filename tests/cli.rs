@@ -76,7 +76,12 @@ fn refused(name: &str, from: &str, to: &str, needles: &[&str]) {
         GOOD.contains(from),
         "test setup: `{from}` not in the scenario"
     );
-    let path = write(name, &GOOD.replacen(from, to, 1));
+    refused_text(name, &GOOD.replacen(from, to, 1), needles);
+}
+
+/// [`refused`] for a whole scenario text.
+fn refused_text(name: &str, text: &str, needles: &[&str]) {
+    let path = write(name, text);
     for sub in ["check", "run"] {
         let out = match sub {
             "run" => dem_run(&path, &path.with_extension("out")).output(),
@@ -251,6 +256,39 @@ fn a_time_step_beyond_the_stability_bound_is_refused() {
 }
 
 #[test]
+fn a_stiff_tangential_spring_beyond_what_auto_allows_is_named() {
+    // dt = "auto" follows the normal spring; kt = 1e12 N/m bounds dt far below it. The error
+    // had named k = 1e5 N/m and advised dt = "auto", which was set.
+    refused(
+        "kt-stiff",
+        "kt = 2e4",
+        "kt = 1e12",
+        &[
+            "contact.kt",
+            "tangential spring kt = 1.0000e12",
+            "explicitly",
+        ],
+    );
+}
+
+#[test]
+fn a_duration_or_output_interval_shorter_than_a_step_is_refused() {
+    // Both had run silently as one step.
+    refused(
+        "short-run",
+        "duration = 2e-3",
+        "duration = 1e-9",
+        &["simulation.duration", "shorter than one time step"],
+    );
+    refused(
+        "short-rows",
+        "output_interval = 1e-4",
+        "output_interval = 1e-9",
+        &["simulation.output_interval", "shorter than one time step"],
+    );
+}
+
+#[test]
 fn overlapping_particles_at_the_start_are_refused() {
     refused(
         "overlap",
@@ -383,6 +421,195 @@ fn a_bench_of_no_disks_is_refused_and_a_few_disks_are_timed() {
         table.lines().count(),
         3,
         "a header and a line per size: {table}"
+    );
+}
+
+#[test]
+fn a_list_longer_than_its_field_is_refused() {
+    // Serde's arrays take the first values of a longer list: [0, −1.5e-3, 7] had run as a
+    // floor at y = −1.5e-3, the 7 dropped without a word.
+    refused(
+        "point3",
+        "point = [0.0, -1.5e-3]",
+        "point = [0.0, -1.5e-3, 7.0]",
+        &["walls[0].point", "exactly 2"],
+    );
+    refused(
+        "gravity3",
+        "output_interval = 1e-4",
+        "output_interval = 1e-4\ngravity = [0.0, -9.81, 1.0]",
+        &["simulation.gravity", "exactly 2"],
+    );
+}
+
+#[test]
+fn a_key_given_with_a_fixed_wall_is_refused() {
+    refused(
+        "fixed-key",
+        "normal = [0.0, 1.0]",
+        "normal = [0.0, 1.0]\nmotion = { type = \"fixed\", veloctiy = 1.0 }",
+        &["veloctiy"],
+    );
+}
+
+/// The good scenario's two listed disks replaced by `[particles.generate]` with `generate`.
+fn generated(generate: &str) -> String {
+    let (head, tail) = GOOD.split_once("[[particles.list]]").unwrap();
+    let walls = &tail[tail.find("[[walls]]").unwrap()..];
+    let walls = walls.replace("point = [0.0, -1.5e-3]", "point = [0.0, -1.0]");
+    format!("{head}[particles.generate]\n{generate}\n\n{walls}")
+}
+
+#[test]
+fn a_count_beyond_what_a_world_can_hold_is_refused() {
+    // Once a panic (capacity overflow) and an abort (a 160 GB allocation).
+    let g = |count: &str| {
+        format!(
+            "count = {count}\nradius = [0.5e-3, 1.5e-3]\nseed = 1\nregion = [0.0, 0.0, 0.1, 0.1]"
+        )
+    };
+    let cases = [
+        (
+            "count-max",
+            "18446744073709551615",
+            "particles a world can index",
+        ),
+        ("count-1e10", "10000000000", "particles a world can index"),
+        ("count-4e9", "4000000000", "GiB"),
+    ];
+    for (name, count, needle) in cases {
+        refused_text(
+            name,
+            &generated(&g(count)),
+            &["particles.generate.count", needle],
+        );
+    }
+}
+
+#[test]
+fn a_few_disks_in_a_vast_region_are_placed_without_a_vast_grid() {
+    // 100 millimetre disks in a square kilometre: the placement's grid had asked for 10¹⁴
+    // cells (an abort); a dilute gas is a valid scene.
+    let text = generated(
+        "count = 100\nradius = [0.5e-3, 1.5e-3]\nseed = 1\nregion = [0.0, 0.0, 1e3, 1e3]",
+    );
+    let path = write("vast", &text);
+    let out = dem().arg("check").arg(&path).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+}
+
+#[test]
+fn an_energy_that_overflows_stops_the_run_with_a_diagnosis() {
+    // Gravity of 1e300 m/s²: positions stay finite (−1e292 m) while v² overflows; the run had
+    // ended with exit code 0 and inf/NaN energies in series.csv.
+    let text = GOOD.replacen(
+        "output_interval = 1e-4",
+        "output_interval = 1e-4\ngravity = [0.0, -1e300]",
+        1,
+    );
+    let text = text.split("[[walls]]").next().unwrap().to_owned();
+    let path = write("overflow", &text);
+    let out = dem_run(&path, &path.with_extension("out"))
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("energy is not finite") && err.contains("fix:"),
+        "{err}"
+    );
+}
+
+#[test]
+fn recording_flags_without_a_recording_are_refused() {
+    let path = write("orphan", GOOD);
+    for flags in [
+        &["--record-every", "5"][..],
+        &["--record-dt", "1e-5"],
+        &["--colour", "spin"],
+    ] {
+        let out = dem_run(&path, &path.with_extension("out"))
+            .args(flags)
+            .output()
+            .unwrap();
+        let err = stderr(&out);
+        assert!(!out.status.success(), "{flags:?}: refused");
+        assert!(
+            err.contains(flags[0]) && err.contains("--save"),
+            "{flags:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn a_sweep_without_runs_is_refused_as_bad_input() {
+    let dir = scratch("empty-sweep");
+    let base =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small-biaxial-fast.toml");
+    std::fs::copy(&base, dir.join("base.toml")).unwrap();
+    let sweep = dir.join("sweep.toml");
+    std::fs::write(&sweep, "title = \"none\"\nbase = \"base.toml\"\nrun = []\n").unwrap();
+    let out = dem().arg("check").arg(&sweep).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("no [[run]] tables") && err.contains("fix:"),
+        "{err}"
+    );
+    // A TOML error names its line.
+    std::fs::write(
+        &sweep,
+        "title = \"x\"\nbase = \"base.toml\"\n\n[[run]]\nname = \"a\"\nk2 = 1.0\n",
+    )
+    .unwrap();
+    let out = dem().arg("check").arg(&sweep).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("sweep.toml:6") && err.contains("k2"), "{err}");
+}
+
+/// The small biaxial test of tests/data with `from` replaced by `to`, checked: exit code 2 and
+/// an error naming the file, `field` and a fix.
+fn biaxial_refused(name: &str, from: &str, to: &str, field: &str) {
+    let base =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small-biaxial-fast.toml");
+    let text = std::fs::read_to_string(base).unwrap();
+    assert!(text.contains(from), "test setup: `{from}`");
+    let path = write(name, &text.replacen(from, to, 1));
+    let out = dem().arg("check").arg(&path).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+    assert!(err.contains(field) && err.contains("fix:"), "{name}: {err}");
+}
+
+#[test]
+fn an_unstable_or_impossible_biaxial_wall_setting_is_refused_at_check() {
+    // All three had passed `check`: the first two stopped the run with exit code 1 (an infinite
+    // or negative damping), the third blew up in the loading (damping·dt/mass = 1e4).
+    let p = "pressure = 100.0";
+    biaxial_refused(
+        "prep-speed-0",
+        p,
+        "pressure = 100.0\npreparation_speed = 0.0",
+        "biaxial.preparation_speed",
+    );
+    biaxial_refused(
+        "prep-speed-neg",
+        p,
+        "pressure = 100.0\npreparation_speed = -0.1",
+        "biaxial.preparation_speed",
+    );
+    biaxial_refused(
+        "wall-damping",
+        p,
+        "pressure = 100.0\nwall_damping = 1e6",
+        "biaxial.wall_damping",
+    );
+    biaxial_refused(
+        "wall-mass",
+        p,
+        "pressure = 100.0\nwall_mass = 1e-12",
+        "biaxial.",
     );
 }
 

@@ -42,9 +42,18 @@ pub fn random_disks(
     seed: u64,
 ) -> Result<(Vec<DVec2>, Vec<f64>), usize> {
     let mut rng = Rng::new(seed);
-    let cell = 2.0 * r_max;
-    let nx = (((hi.x - lo.x) / cell).ceil() as usize).max(1);
-    let ny = (((hi.y - lo.y) / cell).ceil() as usize).max(1);
+    // Cells of at least 2 r_max (a disk's overlaps lie in its cell's 3 × 3), and large enough
+    // that there are about as many cells as disks in a region far larger than they need (a
+    // square kilometre for a hundred millimetre disks had asked for 10¹⁴ cells). The cell size
+    // changes only the search, never the placement.
+    let size = hi - lo;
+    let cells = 4.0 * count.max(1) as f64;
+    let cell = (2.0 * r_max)
+        .max((size.x * size.y / cells).sqrt())
+        .max(size.x / cells)
+        .max(size.y / cells);
+    let nx = ((size.x / cell).ceil() as usize).max(1);
+    let ny = ((size.y / cell).ceil() as usize).max(1);
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
     let mut pos: Vec<DVec2> = Vec::with_capacity(count);
     let mut rad: Vec<f64> = Vec::with_capacity(count);

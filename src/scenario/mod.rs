@@ -172,8 +172,15 @@ impl Ctx {
                     msg.split_once(", ").map(|x| x.1).unwrap_or("")
                 ),
             )
+        } else if msg.starts_with("invalid length") {
+            let key = line.and_then(|l| self.key_at(l));
+            (
+                key.map_or(table.clone(), |k| join(&table, &k)),
+                "give the list with as many values as the field has: [x, y] for a point, normal or gravity, [min, max] for a radius range, [xmin, ymin, xmax, ymax] for a region".into(),
+            )
         } else {
-            (table.clone(), "correct the TOML syntax or the value's type at that line (numbers need a digit before the decimal point, strings need quotes)".into())
+            let key = line.and_then(|l| self.key_at(l));
+            (key.map_or(table.clone(), |k| join(&table, &k)), "correct the TOML syntax or the value's type at that line (numbers need a digit before the decimal point, strings need quotes)".into())
         };
         ScenarioError {
             file: self.file.clone(),
@@ -182,6 +189,18 @@ impl Ctx {
             problem: msg,
             fix,
         }
+    }
+
+    /// The key that 1-based `line` sets (`key = …`), if it sets one.
+    fn key_at(&self, line: usize) -> Option<String> {
+        let l = self.text.lines().nth(line.checked_sub(1)?)?;
+        let (key, _) = l.split('#').next()?.split_once('=')?;
+        let key = key.trim();
+        let bare = !key.is_empty()
+            && key
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        bare.then(|| key.to_string())
     }
 
     /// The dotted table name in force at 1-based `line`.
@@ -263,12 +282,23 @@ impl Ctx {
             .map(|(tc, _)| tc)
             .unwrap_or(std::f64::consts::PI * (m12_min / k).sqrt());
         let mut dt_critical = timestep::critical_dt(k, gamma, m12_min);
+        // Which spring sets the bound, for the message (the normal one unless kt, γt bind).
+        let mut bound_by = format!("the normal spring k = {k:.4e} N/m with γn = {gamma:e} kg/s");
+        let mut bound_field = "contact";
         if let Some(f) = law.friction.filter(|f| f.kt > 0.0) {
-            dt_critical = dt_critical.min(timestep::critical_dt(
+            let tangential = timestep::critical_dt(
                 f.kt,
                 f.gamma_t,
                 timestep::tangential_effective_mass(m12_min),
-            ));
+            );
+            if tangential < dt_critical {
+                dt_critical = tangential;
+                bound_field = "contact.kt";
+                bound_by = format!(
+                    "the tangential spring kt = {:.4e} N/m with γt = {:e} kg/s",
+                    f.kt, f.gamma_t
+                );
+            }
         }
         let (dt, dt_auto) = match &sim.dt {
             TimeStepSpec::Seconds(dt) => (
@@ -285,16 +315,27 @@ impl Ctx {
             }
         };
         if dt >= dt_critical {
-            return Err(self.err(
-                "simulation.dt",
+            let fix = if dt_auto {
+                // "auto" is t_c/50 of the normal spring; a stiff kt or a heavy damping (ζ ≫ 1)
+                // can bound dt below it.
                 format!(
-                    "dt = {dt:.4e} s is beyond the stability bound {dt_critical:.4e} s of the stiffest contact \
-                     (k = {k:.4e} N/m on the smallest pair mass {m12_min:.4e} kg; ω·dt must stay below 2(√(1+ζ²) − ζ))"
-                ),
+                    "dt = \"auto\" ({dt:.4e} s) follows the normal collision time only: give dt = {:.4e} s \
+                     (0.9 of the bound) explicitly, or lower the stiffness or damping that sets the bound",
+                    0.9 * dt_critical
+                )
+            } else {
                 format!(
                     "use dt = \"auto\" ({:.4e} s, the collision time / 50) or any dt well below {dt_critical:.4e} s",
                     collision_time / AUTO_DT_DIVISOR
+                )
+            };
+            return Err(self.err(
+                if dt_auto { bound_field } else { "simulation.dt" },
+                format!(
+                    "dt = {dt:.4e} s is beyond the stability bound {dt_critical:.4e} s set by {bound_by} \
+                     on the smallest pair mass {m12_min:.4e} kg (ω·dt must stay below 2(√(1+ζ²) − ζ))"
                 ),
+                fix,
             ));
         }
         let duration = match (sim.duration, &spec.biaxial) {
@@ -315,6 +356,25 @@ impl Ctx {
             sim.output_interval,
             "the time between output rows in seconds",
         )?;
+        // Shorter than a step, either would run silently as one step.
+        for (field, v, what) in [
+            ("simulation.duration", duration, "the run"),
+            ("simulation.output_interval", interval, "a row"),
+        ] {
+            if v < dt {
+                return Err(self.err(
+                    field,
+                    format!(
+                        "{} = {v:e} s is shorter than one time step ({dt:.4e} s)",
+                        &field[11..]
+                    ),
+                    format!(
+                        "give {what} at least one step: {} ≥ {dt:.4e} s",
+                        &field[11..]
+                    ),
+                ));
+            }
+        }
         let gravity = DVec2::from(sim.gravity);
         if !gravity.is_finite() {
             return Err(self.err(
@@ -351,6 +411,9 @@ impl Ctx {
                     ));
                 }
             }
+        }
+        if let Some(b) = &spec.biaxial {
+            self.biaxial_wall_stability(b, dt, particles.total_area())?;
         }
         let r = &spec.recording;
         if r.every_steps.is_some() && r.every_time.is_some() {
@@ -576,6 +639,17 @@ impl Ctx {
                 if g.count == 0 {
                     return Err(self.err("particles.generate.count", "count = 0", "generate at least one particle"));
                 }
+                // Particles are indexed by u32 in the pair list; a world takes up to about 1 KiB
+                // per disk with its contact history (README "Performance").
+                if g.count > u32::MAX as usize {
+                    return Err(self.err("particles.generate.count", format!("count = {} is beyond the {} particles a world can index", g.count, u32::MAX), "generate fewer particles"));
+                }
+                if let Some(available) = available_memory() {
+                    let needed = g.count as f64 * 1024.0;
+                    if needed > available as f64 {
+                        return Err(self.err("particles.generate.count", format!("count = {} needs about {:.1} GiB (up to 1 KiB per disk with its contacts), more than the {:.1} GiB this machine has free", g.count, needed / GIB, available as f64 / GIB), "generate fewer particles, or run on a machine with more memory"));
+                    }
+                }
                 let r0 = self.positive("particles.generate.radius", g.radius[0], "the smallest radius in metres")?;
                 let r1 = self.positive("particles.generate.radius", g.radius[1], "the largest radius in metres")?;
                 if r0 > r1 {
@@ -654,7 +728,7 @@ impl Ctx {
             }
             let m = |name: &str| format!("walls[{k}].motion.{name}");
             let control = match &w.motion {
-                MotionSpec::Fixed => WallControl::Fixed,
+                MotionSpec::Fixed {} => WallControl::Fixed,
                 MotionSpec::Velocity { velocity } => {
                     if !velocity.is_finite() {
                         return Err(self.err(
@@ -789,6 +863,38 @@ impl Ctx {
         ])
     }
 
+    /// The biaxial walls' explicit damping, stable for γ Δt/m_w < 2: the loading's
+    /// `wall_damping`, and the preparation's γ = p·L/speed (both on walls of `wall_mass`).
+    fn biaxial_wall_stability(&self, b: &BiaxialSpec, dt: f64, particle_area: f64) -> Res<()> {
+        if let Some(v) = b.preparation_speed {
+            self.positive(
+                "biaxial.preparation_speed",
+                v,
+                "the preparation's closing speed in m/s",
+            )?;
+        }
+        let m = b.wall_mass;
+        let c = b.wall_damping * dt / m;
+        if c >= 2.0 {
+            return Err(self.err(
+                "biaxial.wall_damping",
+                format!("the side wall's damping·dt/mass = {:e}·{dt:e}/{m:e} = {c:.2} ≥ 2: its explicit damping is unstable", b.wall_damping),
+                format!("make the walls heavier (biaxial.wall_mass ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", b.wall_damping * dt, 2.0 * m / dt),
+            ));
+        }
+        let speed = crate::biaxial::preparation_speed_of(b);
+        let damping = crate::biaxial::preparation_damping_of(b, particle_area);
+        let c = damping * dt / m;
+        if c >= 2.0 {
+            return Err(self.err(
+                "biaxial.preparation_speed",
+                format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:e} s (damping·dt/mass = {c:.2} ≥ 2)"),
+                format!("raise biaxial.wall_mass to at least {:.2e} kg or preparation_speed to at least {:.3} m/s", m * c / 1.9, speed * c / 1.9),
+            ));
+        }
+        Ok(())
+    }
+
     fn check_initial_overlaps(&self, p: &Particles, walls: &[Wall], limit: f64) -> Res<()> {
         for [i, j] in neighbours::candidate_pairs(&p.pos, &p.radius, 0.0) {
             let (i, j) = (i as usize, j as usize);
@@ -813,6 +919,16 @@ impl Ctx {
         }
         Ok(())
     }
+}
+
+const GIB: f64 = (1u64 << 30) as f64;
+
+/// The memory free for a new world, bytes (Linux `/proc/meminfo` `MemAvailable`; None elsewhere).
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 fn join(table: &str, key: &str) -> String {

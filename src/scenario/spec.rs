@@ -201,7 +201,7 @@ pub struct SimulationSpec {
     /// Time between rows of `series.csv`, s. Required.
     pub output_interval: f64,
     /// Gravity [gx, gy], m/s². Default [0, 0].
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exactly")]
     pub gravity: [f64; 2],
     /// The run stops when an overlap exceeds this fraction of the smaller radius; the same
     /// limit refuses a start with overlapping particles. Default 0.2.
@@ -308,10 +308,12 @@ pub struct GenerateSpec {
     /// Number of particles.
     pub count: usize,
     /// Radius range [min, max], m; radii are uniform in it.
+    #[serde(deserialize_with = "exactly")]
     pub radius: [f64; 2],
     /// Seed of the random generator (same seed, same particles, on any machine).
     pub seed: u64,
     /// Region [xmin, ymin, xmax, ymax], m; disks lie wholly inside.
+    #[serde(deserialize_with = "exactly")]
     pub region: [f64; 4],
     /// Speed of each particle in a random direction, m/s. Default 0.
     #[serde(default)]
@@ -325,8 +327,10 @@ pub struct WallSpec {
     /// Name, unique; used in `series.csv` columns `wall_<name>_x` etc.
     pub name: String,
     /// A point of the line, m.
+    #[serde(deserialize_with = "exactly")]
     pub point: [f64; 2],
     /// Normal pointing into the domain (normalised on load).
+    #[serde(deserialize_with = "exactly")]
     pub normal: [f64; 2],
     /// Whether friction acts between particles and this wall. Default true.
     #[serde(default = "yes")]
@@ -343,13 +347,19 @@ fn yes() -> bool {
     true
 }
 
+impl Default for MotionSpec {
+    fn default() -> Self {
+        MotionSpec::Fixed {}
+    }
+}
+
 /// Wall motion, `motion = { type = "…", … }`.
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum MotionSpec {
-    /// Never moves.
-    #[default]
-    Fixed,
+    /// Never moves (the default). A struct variant, so that a key given with it is refused as
+    /// unknown.
+    Fixed {},
     /// Constant speed along the normal, m/s (positive into the domain).
     Velocity {
         /// m/s.
@@ -376,6 +386,32 @@ pub enum MotionSpec {
         /// A fixed wall length L, m …
         length: Option<f64>,
         /// … or L = the current distance between two named parallel walls.
+        #[serde(default, deserialize_with = "exactly_some")]
         length_between: Option<[String; 2]>,
     },
+}
+
+/// `[T; N]` from a list of exactly N values. Serde's arrays take the first N values of a longer
+/// list and drop the rest without a word, so `gravity = [0.0, -9.81, 1.0]` would have run as
+/// [0, −9.81]; here it is refused, naming the field.
+fn exactly<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let values = Vec::<T>::deserialize(d)?;
+    let len = values.len();
+    values.try_into().map_err(|_| {
+        let expected = format!("a list of exactly {N} values");
+        serde::de::Error::invalid_length(len, &expected.as_str())
+    })
+}
+
+/// [`exactly`] for an optional list.
+fn exactly_some<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    exactly(d).map(Some)
 }
