@@ -177,7 +177,12 @@ pub fn prepared_watched(
         relaxed.kinetic_ratio,
         b.relaxed_kinetic_ratio
     );
-    std::fs::create_dir_all(cache)?;
+    std::fs::create_dir_all(cache).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot create the preparation cache {}: {e}\n  fix: give --prep-cache a folder that can be written (or leave it out: OUT/../preparations)",
+            cache.display()
+        )
+    })?;
     restart::save(&w, &path)?;
     Ok(w)
 }

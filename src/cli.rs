@@ -489,6 +489,15 @@ fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
         anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        // Results are the same for any count, but the sweeps' helpers spin between steps: far
+        // more threads than cores only wait for each other (10 000 on two cores took minutes
+        // for what one thread does in 0.1 s).
+        let cores = std::thread::available_parallelism().map_or(1, usize::from);
+        let most = (8 * cores).max(64);
+        anyhow::ensure!(
+            t <= most,
+            "--threads {t}: this machine has {cores} cores, and more threads than cores only wait for each other\n  fix: give --threads {cores} (at most {most})"
+        );
         b = b.num_threads(t);
     }
     b.build().context("cannot start the worker threads")

@@ -227,6 +227,15 @@ pub fn run(
     let cache = cache
         .map(Path::to_path_buf)
         .unwrap_or_else(|| out.join("preparations"));
+    // The folders first: a sweep that cannot write its results must not compute them first.
+    for dir in [out, cache.as_path()] {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            anyhow::anyhow!(
+                "cannot create {}: {e}\n  fix: give --out a folder that can be written",
+                dir.display()
+            )
+        })?;
+    }
     let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
     let done = |k: usize| out.join(names[k]).join("summary.json").exists();
     let members = shard_members(names.len(), shard);

@@ -568,6 +568,54 @@ fn a_sweep_without_runs_is_refused_as_bad_input() {
     assert!(err.contains("sweep.toml:6") && err.contains("k2"), "{err}");
 }
 
+#[test]
+fn a_sweep_or_study_that_cannot_write_its_folder_stops_at_once_naming_it() {
+    // A folder inside a file cannot be made. The sweep had run its preparations first (38 s)
+    // and then said only "No such file or directory".
+    let file = scratch("not-a-folder").join("file");
+    std::fs::write(&file, "").unwrap();
+    let out = file.join("out");
+    let sweep =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small-sweep.toml");
+    let runs: [&[&std::ffi::OsStr]; 2] = [
+        &[
+            "sweep".as_ref(),
+            sweep.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ],
+        &[
+            "study".as_ref(),
+            "accuracy".as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ],
+    ];
+    for args in runs {
+        let o = dem().args(args).output().unwrap();
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(
+            err.contains(&out.display().to_string()) && err.contains("fix:"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn far_more_threads_than_cores_are_refused() {
+    let path = write("threads", GOOD);
+    let o = dem_run(&path, &path.with_extension("out"))
+        .args(["--threads", "100000"])
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert!(
+        !o.status.success() && err.contains("--threads 100000") && err.contains("fix:"),
+        "{err}"
+    );
+}
+
 /// The small biaxial test of tests/data with `from` replaced by `to`, checked: exit code 2 and
 /// an error naming the file, `field` and a fix.
 fn biaxial_refused(name: &str, from: &str, to: &str, field: &str) {
