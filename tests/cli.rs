@@ -448,7 +448,14 @@ fn a_key_given_with_a_fixed_wall_is_refused() {
         "fixed-key",
         "normal = [0.0, 1.0]",
         "normal = [0.0, 1.0]\nmotion = { type = \"fixed\", veloctiy = 1.0 }",
-        &["veloctiy"],
+        &["walls[0].motion.veloctiy"],
+    );
+    // A key missing from an inline table is named inside it (it had been `walls[0].damping`).
+    refused(
+        "motion-missing",
+        "normal = [0.0, 1.0]",
+        "normal = [0.0, 1.0]\nmotion = { type = \"stress\", pressure = 1.0, mass = 1e-3, length = 0.01 }",
+        &["walls[0].motion.damping", "add `damping"],
     );
 }
 

@@ -148,7 +148,17 @@ impl Ctx {
         });
         let msg = e.message().trim().to_string();
         let quoted = msg.split('`').nth(1).unwrap_or("").to_string();
-        let table = line.map(|l| self.table_at(l)).unwrap_or_default();
+        let mut table = line.map(|l| self.table_at(l)).unwrap_or_default();
+        // A key of an inline table (`motion = { type = "stress", … }`) belongs to that table.
+        if let Some(inline) = line.and_then(|l| self.inline_table_at(l)) {
+            table = join(&table, &inline);
+        }
+        // The top-level tables are missing from the document, not from the table of line 1.
+        if msg.starts_with("missing field")
+            && ["simulation", "contact", "particles"].contains(&quoted.as_str())
+        {
+            table.clear();
+        }
         let (field, fix) = if msg.starts_with("unknown field") {
             (
                 join(&table, &quoted),
@@ -160,10 +170,13 @@ impl Ctx {
                 ),
             )
         } else if msg.starts_with("missing field") {
-            (
-                join(&table, &quoted),
-                format!("add `{quoted} = …` to the table (see README.md, scenario format)"),
-            )
+            let fix = match table.is_empty() {
+                true => format!("add a [{quoted}] table (see README.md, scenario format)"),
+                false => {
+                    format!("add `{quoted} = …` to the table (see README.md, scenario format)")
+                }
+            };
+            (join(&table, &quoted), fix)
         } else if msg.starts_with("unknown variant") {
             (
                 table.clone(),
@@ -189,6 +202,14 @@ impl Ctx {
             problem: msg,
             fix,
         }
+    }
+
+    /// The key of the inline table that 1-based `line` sets (`key = { … }`), if it sets one.
+    fn inline_table_at(&self, line: usize) -> Option<String> {
+        let key = self.key_at(line)?;
+        let l = self.text.lines().nth(line - 1)?;
+        let value = l.split_once('=')?.1.trim_start();
+        value.starts_with('{').then_some(key)
     }
 
     /// The key that 1-based `line` sets (`key = …`), if it sets one.
