@@ -427,7 +427,7 @@ impl Ctx {
                     };
                     return Err(self.err(
                         &field,
-                        format!("wall \"{}\": damping·dt/mass = {damping:e}·{dt:e}/{mass:e} = {c:.2} ≥ 2: its explicit damping is unstable", w.name),
+                        format!("wall \"{}\": damping·dt/mass = {damping:e}·{dt:.4e}/{mass:e} = {} ≥ 2: its explicit damping is unstable", w.name, ratio(c)),
                         format!("make the wall heavier (mass ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", damping * dt, 2.0 * mass / dt),
                     ));
                 }
@@ -899,7 +899,7 @@ impl Ctx {
         if c >= 2.0 {
             return Err(self.err(
                 "biaxial.wall_damping",
-                format!("the side wall's damping·dt/mass = {:e}·{dt:e}/{m:e} = {c:.2} ≥ 2: its explicit damping is unstable", b.wall_damping),
+                format!("the side wall's damping·dt/mass = {:e}·{dt:.4e}/{m:e} = {} ≥ 2: its explicit damping is unstable", b.wall_damping, ratio(c)),
                 format!("make the walls heavier (biaxial.wall_mass ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", b.wall_damping * dt, 2.0 * m / dt),
             ));
         }
@@ -909,7 +909,7 @@ impl Ctx {
         if c >= 2.0 {
             return Err(self.err(
                 "biaxial.preparation_speed",
-                format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:e} s (damping·dt/mass = {c:.2} ≥ 2)"),
+                format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", ratio(c)),
                 format!("raise biaxial.wall_mass to at least {:.2e} kg or preparation_speed to at least {:.3} m/s", m * c / 1.9, speed * c / 1.9),
             ));
         }
@@ -943,6 +943,16 @@ impl Ctx {
 }
 
 const GIB: f64 = (1u64 << 30) as f64;
+
+/// A ratio for a message: two decimals, or three significant digits when large (1e299 had
+/// printed with 300 digits).
+fn ratio(c: f64) -> String {
+    if c.abs() < 1e4 {
+        format!("{c:.2}")
+    } else {
+        format!("{c:.3e}")
+    }
+}
 
 /// The memory free for a new world, bytes (Linux `/proc/meminfo` `MemAvailable`; None elsewhere).
 fn available_memory() -> Option<u64> {
