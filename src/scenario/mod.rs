@@ -660,15 +660,16 @@ impl Ctx {
                 if g.count == 0 {
                     return Err(self.err("particles.generate.count", "count = 0", "generate at least one particle"));
                 }
-                // Particles are indexed by u32 in the pair list; a world takes up to about 1 KiB
-                // per disk with its contact history (README "Performance").
+                // Particles are indexed by u32 in the pair list; a world takes 210–440 B per disk
+                // with its contact history (`dem bench`, column B/p, 10⁴–10⁶ disks): 512 B is
+                // assumed: a world refused here would not fit, or only just.
                 if g.count > u32::MAX as usize {
                     return Err(self.err("particles.generate.count", format!("count = {} is beyond the {} particles a world can index", g.count, u32::MAX), "generate fewer particles"));
                 }
                 if let Some(available) = available_memory() {
-                    let needed = g.count as f64 * 1024.0;
+                    let needed = g.count as f64 * 512.0;
                     if needed > available as f64 {
-                        return Err(self.err("particles.generate.count", format!("count = {} needs about {:.1} GiB (up to 1 KiB per disk with its contacts), more than the {:.1} GiB this machine has free", g.count, needed / GIB, available as f64 / GIB), "generate fewer particles, or run on a machine with more memory"));
+                        return Err(self.err("particles.generate.count", format!("count = {} needs about {:.1} GiB (about 0.5 KiB per disk with its contacts), more than the {:.1} GiB this machine has free", g.count, needed / GIB, available as f64 / GIB), "generate fewer particles, or run on a machine with more memory"));
                     }
                 }
                 let r0 = self.positive("particles.generate.radius", g.radius[0], "the smallest radius in metres")?;
