@@ -81,8 +81,8 @@ pub enum Command {
         /// Write a PNG of the window after --screenshot-after seconds, then close.
         #[arg(long, value_name = "FILE.png")]
         screenshot: Option<PathBuf>,
-        /// Seconds after opening for --screenshot.
-        #[arg(long, default_value_t = 20.0)]
+        /// Seconds after opening for --screenshot (0 to 3600).
+        #[arg(long, default_value_t = 20.0, value_parser = seconds_to_wait)]
         screenshot_after: f64,
     },
     /// Run a sweep of biaxial tests (all cores, one folder per run), then fit Mohr circles,
@@ -155,6 +155,16 @@ pub enum Command {
         #[arg(long, value_name = "FILE")]
         packing_out: Option<PathBuf>,
     },
+}
+
+/// Seconds to wait, 0 to 3600 (`--screenshot-after`): NaN, infinity or 1e30 had waited
+/// forever, and −1 had been taken as 0.
+fn seconds_to_wait(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if (0.0..=3600.0).contains(&s) => Ok(s),
+        Ok(_) => Err("give the seconds to wait, from 0 to 3600".into()),
+        Err(e) => Err(format!("{e}: give the seconds to wait, from 0 to 3600")),
+    }
 }
 
 /// A count of one or more (`dem bench`'s sizes, threads, steps and repeats): 0 is refused,
@@ -656,7 +666,11 @@ fn view(
             target.display()
         );
         let is_rrd = target.extension().is_some_and(|e| e == "rrd");
+        if let Some((path, _)) = &screenshot {
+            writable(path, "--screenshot")?;
+        }
         let source = if is_rrd {
+            ui::check_recording(target)?;
             anyhow::ensure!(
                 save.is_none() && prep_cache.is_none(),
                 "--save and --prep-cache apply to scenarios, not to a recording"
@@ -667,6 +681,9 @@ fn view(
                 Ok(s) => s,
                 Err(e) => return Ok(bad_input(&e)),
             };
+            if let Some(p) = &save {
+                writable(p, "--save")?;
+            }
             Source::Scenario {
                 scenario: Box::new(scenario),
                 cache: prep_cache.unwrap_or_else(|| PathBuf::from("out/preparations")),
@@ -674,6 +691,7 @@ fn view(
             }
         };
         if let Some(t) = threads {
+            let _ = thread_pool(Some(t))?; // the same refusals as `dem run`'s
             rayon::ThreadPoolBuilder::new()
                 .num_threads(t)
                 .build_global()
@@ -685,6 +703,36 @@ fn view(
         )?;
         Ok(ExitCode::SUCCESS)
     }
+}
+
+/// Checks before a long wait that `path` can be written (its folder made, the file created and
+/// removed again), naming `flag` if not.
+#[cfg(feature = "recording")]
+fn writable(path: &Path, flag: &str) -> anyhow::Result<()> {
+    let fail = |e: std::io::Error| {
+        anyhow::anyhow!(
+            "{flag} {}: cannot write there: {e}\n  fix: give {flag} a file path in a folder that can be written",
+            path.display()
+        )
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        // "File exists" is what the system says of a folder asked for inside a file.
+        if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+            let e = format!("{} is a file, not a folder", file.display());
+            return Err(fail(std::io::Error::other(e)));
+        }
+        std::fs::create_dir_all(dir).map_err(fail)?;
+    }
+    let existed = path.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(fail)?;
+    if !existed {
+        let _ = std::fs::remove_file(path);
+    }
+    Ok(())
 }
 
 /// Why a run ended.
@@ -794,8 +842,15 @@ fn run_headless(s: &Scenario, out: &Path, watch: &mut dyn Monitor) -> anyhow::Re
 fn install_ctrlc() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
-    // Ignore install errors (a handler may already exist, e.g. inside a test harness).
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    // Ignore install errors (a handler may already exist, e.g. inside a test harness). The first
+    // Ctrl-C (or SIGTERM) stops at the next step boundary, with every output flushed; a second
+    // one exits at once, for whatever still waits after it (a viewer that takes no frames).
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!("interrupted twice: exiting now (outputs already written are complete; the last ones may not be)");
+            std::process::exit(130);
+        }
+    });
     stop
 }
 
@@ -1029,10 +1084,11 @@ mod recorder {
             use crate::record::{Options, Recorder, Sink};
             let mut sinks = Vec::new();
             if let Some(p) = &args.save {
-                if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir)?;
-                }
+                super::writable(p, "--save")?;
                 sinks.push(Sink::Save(p.clone()));
+            }
+            if let Some(url) = &args.connect {
+                crate::record::check_viewer(url)?;
             }
             if args.spawn {
                 sinks.push(Sink::Spawn);

@@ -401,3 +401,100 @@ fn a_logger_that_falls_behind_drops_frames_and_says_so() {
     let r = read_rrd(&rrd).unwrap();
     assert_eq!(temporal(&r, "world/particles", "Points2D:positions"), sent);
 }
+
+#[test]
+fn a_viewer_that_is_not_there_is_refused_before_the_run() {
+    // Nothing listens on port 1: the run had gone to its end, then waited forever to hand its
+    // frames over (and ignored Ctrl-C).
+    let dir = scratch("no-viewer");
+    let path = box_scenario(&dir, "1e-3");
+    let out = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(["--connect", "rerun+http://127.0.0.1:1/proxy"])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("no viewer answers at 127.0.0.1:1") && err.contains("--save"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("out/series.csv").exists(),
+        "refused before the run"
+    );
+}
+
+#[test]
+fn a_viewer_that_never_answers_ends_the_run_after_a_bounded_wait() {
+    // A listener that accepts and never speaks: the run ends, its files complete, and the
+    // last flush gives up after its 10 s instead of hanging.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let held = std::thread::spawn(move || {
+        let conns: Vec<_> = listener.incoming().take(4).collect();
+        std::thread::sleep(std::time::Duration::from_secs(60));
+        drop(conns);
+    });
+    let dir = scratch("mute-viewer");
+    let path = box_scenario(&dir, "1e-3");
+    let start = std::time::Instant::now();
+    let out = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(["--connect", &format!("rerun+http://127.0.0.1:{port}/proxy")])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(
+        start.elapsed().as_secs() < 50,
+        "bounded: {:?}\n{err}",
+        start.elapsed()
+    );
+    assert!(
+        err.contains("did not take the last frames") && err.contains("--save"),
+        "{err}"
+    );
+    let rows = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
+    assert!(
+        rows.lines().count() > 2 && rows.ends_with('\n'),
+        "the run's files complete"
+    );
+    drop(held);
+}
+
+#[cfg(feature = "viewer")]
+#[test]
+fn a_file_that_is_not_a_recording_is_refused_before_a_window_opens() {
+    let dir = scratch("not-rrd");
+    let empty = dir.join("empty.rrd");
+    std::fs::write(&empty, "").unwrap();
+    let toml = dir.join("scenario.rrd");
+    std::fs::write(&toml, "title = \"x\"\n").unwrap();
+    let e = dem::ui::check_recording(&empty).unwrap_err();
+    assert!(format!("{e:#}").contains("is empty"), "{e:#}");
+    let e = dem::ui::check_recording(&toml).unwrap_err();
+    assert!(format!("{e:#}").contains("not a Rerun recording"), "{e:#}");
+    // A real recording cut short (as by a kill) still opens.
+    let path = box_scenario(&dir, "1e-3");
+    let rrd = dir.join("r.rrd");
+    let o = dem()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--save")
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&rrd).unwrap();
+    let cut = dir.join("cut.rrd");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    dem::ui::check_recording(&cut).unwrap();
+}

@@ -50,7 +50,15 @@ pub(crate) struct Logger {
     stress_curve: Vec<[f32; 2]>,
     volume_curve: Vec<[f32; 2]>,
     force_scale: f64,
+    /// The recording streams to a viewer (`--connect`, `--spawn`): its last flush waits at
+    /// most [`LIVE_FLUSH`].
+    pub live: bool,
 }
+
+/// How long the last flush waits for a viewer to take the frames. Rerun's gRPC client waits
+/// forever for a viewer that went away (or never answered): the run had ended, its files
+/// written, and the process hung.
+const LIVE_FLUSH: std::time::Duration = std::time::Duration::from_secs(10);
 
 fn rgb(c: [u8; 3]) -> Color {
     Color::from_rgb(c[0], c[1], c[2])
@@ -118,6 +126,7 @@ impl Logger {
             stress_curve: Vec::new(),
             volume_curve: Vec::new(),
             force_scale: 0.0,
+            live: false,
         })
     }
 
@@ -151,7 +160,18 @@ impl Logger {
                 }
             }
         }
-        self.rec.flush_blocking()?;
+        if !self.live {
+            self.rec.flush_blocking()?;
+            return result;
+        }
+        if let Err(e) = self.rec.flush_with_timeout(LIVE_FLUSH) {
+            // Leave the stream to the process's exit: dropping it would wait forever as well.
+            std::mem::forget(self.rec.clone());
+            anyhow::bail!(
+                "the viewer did not take the last frames within {} s ({e}): they are lost\n  fix: keep a recording with --save FILE.rrd alongside --connect or --spawn",
+                LIVE_FLUSH.as_secs()
+            );
+        }
         result
     }
 

@@ -271,6 +271,7 @@ impl Recorder {
         anyhow::ensure!(!options.sinks.is_empty(), "a recording needs a sink");
         let rec = open(&options.sinks, name)?;
         let mut logger = logger::Logger::new(rec, document, world, options.display)?;
+        logger.live = (options.sinks.iter()).any(|s| matches!(s, Sink::Connect(_) | Sink::Spawn));
         let (tx, rx) = mpsc::sync_channel(options.queue.max(1));
         let handle = std::thread::Builder::new()
             .name("dem-recorder".into())
@@ -388,6 +389,33 @@ impl Monitor for Recorder {
 
     fn frames(&self) -> (u64, u64) {
         (self.report.frames_sent, self.report.frames_dropped)
+    }
+}
+
+/// Refuses `--connect URL` when nothing answers at the URL's host and port within two seconds
+/// (a run had gone to its end and then waited forever to hand its frames over).
+pub fn check_viewer(url: &str) -> anyhow::Result<()> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let fail = |why: String| {
+        anyhow::anyhow!(
+            "--connect {url}: {why}\n  fix: start a viewer there first (`rerun`, or `dem view`), or record with --save FILE.rrd and open it later"
+        )
+    };
+    let rest = url.split_once("://").map_or(url, |(_, r)| r);
+    let authority = rest.split('/').next().unwrap_or(rest);
+    let addrs: Vec<_> = authority
+        .to_socket_addrs()
+        .map_err(|e| fail(format!("cannot resolve {authority}: {e}")))?
+        .collect();
+    let timeout = std::time::Duration::from_secs(2);
+    match addrs.iter().find_map(|a| {
+        TcpStream::connect_timeout(a, timeout)
+            .err()
+            .is_none()
+            .then_some(a)
+    }) {
+        Some(_) => Ok(()),
+        None => Err(fail(format!("no viewer answers at {authority}"))),
     }
 }
 

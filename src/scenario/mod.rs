@@ -83,7 +83,10 @@ impl Scenario {
             field: String::new(),
             line: None,
             problem: format!("cannot read the file: {e}"),
-            fix: "check the path; scenarios are TOML files, e.g. scenarios/biaxial.toml".into(),
+            fix: match std::fs::read(path).ok().filter(|b| b.starts_with(b"RRF")) {
+                Some(_) => "this is a Rerun recording: open it with `dem view` under a name that ends in .rrd".into(),
+                None => "check the path; scenarios are TOML files, e.g. scenarios/biaxial.toml".into(),
+            },
         })?;
         Self::from_text(path, &text)
     }

@@ -161,6 +161,29 @@ fn simulate(
 }
 
 /// Feeds a saved recording to the viewer.
+/// Refuses a file that is not a Rerun recording before a window opens on nothing: an empty one,
+/// or one that does not start as an .rrd does (`RRF`, then the format's version). A recording
+/// cut off (by a kill) opens: it is read up to where it ends, with a warning.
+pub fn check_recording(path: &Path) -> anyhow::Result<()> {
+    use std::io::Read;
+    let mut head = [0u8; 4];
+    let mut file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let read = file.read(&mut head).unwrap_or(0);
+    anyhow::ensure!(
+        read > 0,
+        "{} is empty: nothing was recorded in it\n  fix: record again, e.g. `dem run SCENARIO --save {}`",
+        path.display(),
+        path.display()
+    );
+    anyhow::ensure!(
+        read == 4 && head.starts_with(b"RRF"),
+        "{} is not a Rerun recording (an .rrd starts with RRF2)\n  fix: give `dem view` a recording made with --save, or a scenario (.toml)",
+        path.display()
+    );
+    Ok(())
+}
+
 fn replay(path: &Path) -> anyhow::Result<re_log_channel::LogReceiver> {
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
