@@ -697,10 +697,14 @@ fn view(
                 .build_global()
                 .ok();
         }
-        ui::view(
+        let interrupted = ui::view(
             source,
             screenshot.map(|(path, after)| Screenshot { path, after }),
         )?;
+        if interrupted {
+            eprintln!("interrupted (Ctrl-C): the window closed, the recording (if any) flushed");
+            return Ok(ExitCode::from(130));
+        }
         Ok(ExitCode::SUCCESS)
     }
 }

@@ -437,6 +437,10 @@ impl Session {
                 }
             }
             if quit {
+                // The window closed (or Ctrl-C closed it): the recording ends on this state.
+                watch.frame(&self.world, &self.context());
+                let text = "debugger closed: the recording ends here";
+                watch.event(&self.world, Level::Info, text);
                 break;
             }
             // 2. Steps.

@@ -53,7 +53,18 @@ pub fn has_display() -> bool {
 }
 
 /// Opens the window on `source`; returns when it is closed.
-pub fn view(source: Source, screenshot: Option<Screenshot>) -> anyhow::Result<()> {
+/// Opens the window; returns true when Ctrl-C (or SIGTERM) closed it. The first interrupt
+/// closes the window as its close button does — the simulation stops at a step boundary and
+/// the recording is flushed — a second exits at once.
+pub fn view(source: Source, screenshot: Option<Screenshot>) -> anyhow::Result<bool> {
+    let interrupted = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = interrupted.clone();
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            eprintln!("interrupted twice: exiting now");
+            std::process::exit(130);
+        }
+    });
     let main_thread = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the viewer's runtime")?;
     let (title, rx, sim) = match source {
@@ -102,6 +113,7 @@ pub fn view(source: Source, screenshot: Option<Screenshot>) -> anyhow::Result<()
         .with_title(title.clone())
         .with_inner_size([1600.0, 1000.0]);
     let handle = runtime.handle().clone();
+    let closing = interrupted.clone();
     let result = eframe::run_native(
         &title,
         options,
@@ -128,10 +140,12 @@ pub fn view(source: Source, screenshot: Option<Screenshot>) -> anyhow::Result<()
                 screenshot,
                 opened: Instant::now(),
                 screenshot_sent: false,
+                interrupted: closing,
             }))
         }),
     );
-    result.map_err(|e| anyhow::anyhow!("the window failed: {e}"))
+    result.map_err(|e| anyhow::anyhow!("the window failed: {e}"))?;
+    Ok(interrupted.load(std::sync::atomic::Ordering::SeqCst))
 }
 
 /// The simulation thread: prepares (when needed), then steps the session under commands.
@@ -237,6 +251,8 @@ struct DemApp {
     screenshot: Option<Screenshot>,
     opened: Instant,
     screenshot_sent: bool,
+    /// Set by Ctrl-C: the window closes.
+    interrupted: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl eframe::App for DemApp {
@@ -253,6 +269,10 @@ impl eframe::App for DemApp {
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        if self.interrupted.load(std::sync::atomic::Ordering::SeqCst) {
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        ui.ctx().request_repaint_after(Duration::from_millis(200)); // sees an interrupt
         if let Some(sim) = &mut self.sim {
             let status = sim.status.lock().map(|s| s.clone()).unwrap_or_default();
             egui::Panel::right("dem-controls")
