@@ -78,6 +78,18 @@ point = [0.0, 0.05]
 normal = [0.0, -1.0]
 "#;
 
+/// `dem run SCENARIO --out DIR/out ARGS…`, waited for.
+fn run_in(dir: &Path, scenario: &Path, args: &[&std::ffi::OsStr]) -> Output {
+    dem()
+        .arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
 fn box_scenario(dir: &Path, duration: &str) -> PathBuf {
     let path = dir.join("box.toml");
     std::fs::write(
@@ -378,16 +390,12 @@ fn a_logger_that_falls_behind_drops_frames_and_says_so() {
     let dir = scratch("drop");
     let path = box_scenario(&dir, "2e-3");
     let rrd = dir.join("drop.rrd");
-    let out = dem()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--save")
-        .arg(&rrd)
-        .args(["--record-every", "1"])
-        .output()
-        .unwrap();
+    let every = ["--record-every".as_ref(), "1".as_ref()];
+    let out = run_in(
+        &dir,
+        &path,
+        &["--save".as_ref(), rrd.as_os_str(), every[0], every[1]],
+    );
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
     assert!(
@@ -408,14 +416,8 @@ fn a_viewer_that_is_not_there_is_refused_before_the_run() {
     // frames over (and ignored Ctrl-C).
     let dir = scratch("no-viewer");
     let path = box_scenario(&dir, "1e-3");
-    let out = dem()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .args(["--connect", "rerun+http://127.0.0.1:1/proxy"])
-        .output()
-        .unwrap();
+    let url = "rerun+http://127.0.0.1:1/proxy";
+    let out = run_in(&dir, &path, &["--connect".as_ref(), url.as_ref()]);
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
     assert!(
@@ -442,14 +444,8 @@ fn a_viewer_that_never_answers_ends_the_run_after_a_bounded_wait() {
     let dir = scratch("mute-viewer");
     let path = box_scenario(&dir, "1e-3");
     let start = std::time::Instant::now();
-    let out = dem()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .args(["--connect", &format!("rerun+http://127.0.0.1:{port}/proxy")])
-        .output()
-        .unwrap();
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let out = run_in(&dir, &path, &["--connect".as_ref(), url.as_ref()]);
     let err = stderr(&out);
     assert!(
         start.elapsed().as_secs() < 50,
@@ -483,15 +479,7 @@ fn a_file_that_is_not_a_recording_is_refused_before_a_window_opens() {
     // A real recording cut short (as by a kill) still opens.
     let path = box_scenario(&dir, "1e-3");
     let rrd = dir.join("r.rrd");
-    let o = dem()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--save")
-        .arg(&rrd)
-        .output()
-        .unwrap();
+    let o = run_in(&dir, &path, &["--save".as_ref(), rrd.as_os_str()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let bytes = std::fs::read(&rrd).unwrap();
     let cut = dir.join("cut.rrd");
