@@ -164,13 +164,29 @@ impl Logger {
             self.rec.flush_blocking()?;
             return result;
         }
-        if let Err(e) = self.rec.flush_with_timeout(LIVE_FLUSH) {
-            // Leave the stream to the process's exit: dropping it would wait forever as well.
-            std::mem::forget(self.rec.clone());
-            anyhow::bail!(
-                "the viewer did not take the last frames within {} s ({e}): they are lost\n  fix: keep a recording with --save FILE.rrd alongside --connect or --spawn",
+        // A live stream is flushed and dropped on a thread of its own, waited for at most
+        // LIVE_FLUSH: Rerun's gRPC client can wait forever for a viewer that takes no frames, in
+        // the flush or (when the flush reports success without them) in the stream's drop.
+        let rec = std::mem::replace(&mut self.rec, RecordingStream::disabled());
+        let (done, finished) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name("dem-viewer-flush".into())
+            .spawn(move || {
+                let flushed = rec.flush_blocking();
+                drop(rec);
+                let _ = done.send(flushed);
+            })?;
+        let fix = "keep a recording with --save FILE.rrd alongside --connect or --spawn";
+        match finished.recv_timeout(LIVE_FLUSH) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                anyhow::bail!("the viewer did not take the last frames ({e})\n  fix: {fix}")
+            }
+            // The thread is left to the process's exit.
+            Err(_) => anyhow::bail!(
+                "the viewer did not take the last frames within {} s: they are lost\n  fix: {fix}",
                 LIVE_FLUSH.as_secs()
-            );
+            ),
         }
         result
     }
