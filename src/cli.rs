@@ -232,6 +232,19 @@ impl RecordArgs {
     }
 }
 
+/// A command line that cannot run: a flag's value, a flag without the one it needs, a path it
+/// cannot use. `dem` exits 2 for it, as for clap's own refusals and a bad scenario.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Returns a [`BadInput`] error from the function (the message names the flag and the fix).
+macro_rules! refuse {
+    ($($t:tt)*) => {
+        return Err(BadInput(format!($($t)*)).into())
+    };
+}
+
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -239,10 +252,11 @@ pub fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            // A bad sweep file is bad input, as a bad scenario (`bad_input`): 2; a blow-up
-            // (the preparation's, say) 3, as a run's.
+            // Bad input — a command line that cannot run, a bad sweep file — exits 2, as clap's
+            // refusals and a bad scenario (`bad_input`); a blow-up (the preparation's, say) 3,
+            // as a run's.
             let is = |f: fn(&(dyn std::error::Error + 'static)) -> bool| e.chain().any(f);
-            if is(|c| c.is::<crate::sweep::BadSweep>()) {
+            if is(|c| c.is::<crate::sweep::BadSweep>() || c.is::<BadInput>()) {
                 ExitCode::from(2)
             } else if is(|c| c.is::<crate::diagnostics::Diagnosis>()) {
                 ExitCode::from(3)
@@ -304,23 +318,18 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 Ok(s) => s,
                 Err(e) => return Ok(bad_input(&e)),
             };
-            if let Some(dt) = record.record_dt {
-                anyhow::ensure!(
-                    dt > 0.0 && dt.is_finite(),
-                    "--record-dt {dt}: give the simulated seconds between frames, > 0"
-                );
+            if let Some(dt) = record.record_dt.filter(|dt| !(*dt > 0.0 && dt.is_finite())) {
+                refuse!("--record-dt {dt}\n  fix: give the simulated seconds between frames, > 0");
             }
-            anyhow::ensure!(
-                record.record_every != Some(0),
-                "--record-every 0: give the steps between frames, at least 1"
-            );
+            if record.record_every == Some(0) {
+                refuse!("--record-every 0\n  fix: give the steps between frames, at least 1");
+            }
             if let Some(flag) = record.orphan() {
-                anyhow::bail!("{flag} shapes a recording, but none is asked for: add --save FILE.rrd, --spawn or --connect (or drop {flag})");
+                refuse!("{flag} shapes a recording, but none is asked for\n  fix: add --save FILE.rrd, --spawn or --connect (or drop {flag})");
             }
-            anyhow::ensure!(
-                scenario.spec.biaxial.is_some() || (resume.is_none() && prep_cache.is_none()),
-                "--resume and --prep-cache apply to [biaxial] scenarios only"
-            );
+            if scenario.spec.biaxial.is_none() && (resume.is_some() || prep_cache.is_some()) {
+                refuse!("--resume and --prep-cache apply to [biaxial] scenarios only\n  fix: drop them, or run a scenario with a [biaxial] table");
+            }
             let pool = thread_pool(threads)?;
             let mut recorder = recorder::start(&record, &scenario)?;
             let code = if scenario.spec.biaxial.is_some() {
@@ -423,7 +432,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             use crate::forces::Encoding;
             if let Some(path) = &packing_out {
                 let [n] = n[..] else {
-                    anyhow::bail!(
+                    refuse!(
                         "--packing-out writes one packing: give one --n (got {})",
                         n.len()
                     );
@@ -498,16 +507,17 @@ fn bad_input(e: &ScenarioError) -> ExitCode {
 fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
-        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        if t == 0 {
+            refuse!("--threads 0\n  fix: give 1 or more (the number of free cores)");
+        }
         // Results are the same for any count, but the sweeps' helpers spin between steps: far
         // more threads than cores only wait for each other (10 000 on two cores took minutes
         // for what one thread does in 0.1 s).
         let cores = std::thread::available_parallelism().map_or(1, usize::from);
         let most = (8 * cores).max(64);
-        anyhow::ensure!(
-            t <= most,
-            "--threads {t}: this machine has {cores} cores, and more threads than cores only wait for each other\n  fix: give --threads {cores} (at most {most})"
-        );
+        if t > most {
+            refuse!("--threads {t}: this machine has {cores} cores, and more threads than cores only wait for each other\n  fix: give --threads {cores} (at most {most})");
+        }
         b = b.num_threads(t);
     }
     b.build().context("cannot start the worker threads")
@@ -670,11 +680,10 @@ fn view(
             writable(path, "--screenshot")?;
         }
         let source = if is_rrd {
-            ui::check_recording(target)?;
-            anyhow::ensure!(
-                save.is_none() && prep_cache.is_none(),
-                "--save and --prep-cache apply to scenarios, not to a recording"
-            );
+            ui::check_recording(target).map_err(|e| BadInput(format!("{e:#}")))?;
+            if save.is_some() || prep_cache.is_some() {
+                refuse!("--save and --prep-cache apply to scenarios, not to a recording\n  fix: drop them: a recording is replayed as it was saved");
+            }
             Source::Recording(target.to_owned())
         } else {
             let scenario = match Scenario::load(target) {
@@ -714,16 +723,16 @@ fn view(
 #[cfg(feature = "recording")]
 fn writable(path: &Path, flag: &str) -> anyhow::Result<()> {
     let fail = |e: std::io::Error| {
-        anyhow::anyhow!(
+        BadInput(format!(
             "{flag} {}: cannot write there: {e}\n  fix: give {flag} a file path in a folder that can be written",
             path.display()
-        )
+        ))
     };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         // "File exists" is what the system says of a folder asked for inside a file.
         if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
             let e = format!("{} is a file, not a folder", file.display());
-            return Err(fail(std::io::Error::other(e)));
+            return Err(fail(std::io::Error::other(e)).into());
         }
         std::fs::create_dir_all(dir).map_err(fail)?;
     }
@@ -1092,7 +1101,7 @@ mod recorder {
                 sinks.push(Sink::Save(p.clone()));
             }
             if let Some(url) = &args.connect {
-                crate::record::check_viewer(url)?;
+                crate::record::check_viewer(url).map_err(|e| super::BadInput(format!("{e:#}")))?;
             }
             if args.spawn {
                 sinks.push(Sink::Spawn);

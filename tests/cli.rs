@@ -540,7 +540,11 @@ fn recording_flags_without_a_recording_are_refused() {
             .output()
             .unwrap();
         let err = stderr(&out);
-        assert!(!out.status.success(), "{flags:?}: refused");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{flags:?}: refused as bad input"
+        );
         assert!(
             err.contains(flags[0]) && err.contains("--save"),
             "{flags:?}: {err}"
@@ -618,7 +622,7 @@ fn far_more_threads_than_cores_are_refused() {
         .unwrap();
     let err = stderr(&o);
     assert!(
-        !o.status.success() && err.contains("--threads 100000") && err.contains("fix:"),
+        o.status.code() == Some(2) && err.contains("--threads 100000") && err.contains("fix:"),
         "{err}"
     );
 }
