@@ -17,7 +17,7 @@ use crate::contact::NormalModel;
 use crate::diagnostics::Diagnosis;
 use crate::monitor::{self, Monitor};
 use crate::output::{self, SeriesWriter};
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{BadInput, Scenario, ScenarioError};
 use crate::timestep;
 use crate::walls;
 
@@ -232,12 +232,6 @@ impl RecordArgs {
     }
 }
 
-/// A command line that cannot run: a flag's value, a flag without the one it needs, a path it
-/// cannot use. `dem` exits 2 for it, as for clap's own refusals and a bad scenario.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(pub String);
-
 /// Returns a [`BadInput`] error from the function (the message names the flag and the fix).
 macro_rules! refuse {
     ($($t:tt)*) => {
@@ -252,11 +246,11 @@ pub fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            // Bad input — a command line that cannot run, a bad sweep file — exits 2, as clap's
+            // Bad input (a command line that cannot run, a bad sweep file) exits 2, as clap's
             // refusals and a bad scenario (`bad_input`); a blow-up (the preparation's, say) 3,
             // as a run's.
             let is = |f: fn(&(dyn std::error::Error + 'static)) -> bool| e.chain().any(f);
-            if is(|c| c.is::<crate::sweep::BadSweep>() || c.is::<BadInput>()) {
+            if is(|c| c.is::<BadInput>()) {
                 ExitCode::from(2)
             } else if is(|c| c.is::<crate::diagnostics::Diagnosis>()) {
                 ExitCode::from(3)
@@ -507,20 +501,25 @@ fn bad_input(e: &ScenarioError) -> ExitCode {
 fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
-        if t == 0 {
-            refuse!("--threads 0\n  fix: give 1 or more (the number of free cores)");
-        }
-        // Results are the same for any count, but the sweeps' helpers spin between steps: far
-        // more threads than cores only wait for each other (10 000 on two cores took minutes
-        // for what one thread does in 0.1 s).
-        let cores = std::thread::available_parallelism().map_or(1, usize::from);
-        let most = (8 * cores).max(64);
-        if t > most {
-            refuse!("--threads {t}: this machine has {cores} cores, and more threads than cores only wait for each other\n  fix: give --threads {cores} (at most {most})");
-        }
+        check_threads(t)?;
         b = b.num_threads(t);
     }
     b.build().context("cannot start the worker threads")
+}
+
+/// Refuses a `--threads` of 0 or far beyond the cores. Results are the same for any count, but
+/// the sweeps' helpers spin between steps: far more threads than cores only wait for each
+/// other (10 000 on two cores took minutes for what one thread does in 0.1 s).
+fn check_threads(t: usize) -> anyhow::Result<()> {
+    if t == 0 {
+        refuse!("--threads 0\n  fix: give 1 or more (the number of free cores)");
+    }
+    let cores = std::thread::available_parallelism().map_or(1, usize::from);
+    let most = (8 * cores).max(64);
+    if t > most {
+        refuse!("--threads {t}: this machine has {cores} cores, and more threads than cores only wait for each other\n  fix: give --threads {cores} (at most {most})");
+    }
+    Ok(())
 }
 
 /// What `dem check` prints.
@@ -700,7 +699,7 @@ fn view(
             }
         };
         if let Some(t) = threads {
-            let _ = thread_pool(Some(t))?; // the same refusals as `dem run`'s
+            check_threads(t)?;
             rayon::ThreadPoolBuilder::new()
                 .num_threads(t)
                 .build_global()
@@ -852,12 +851,13 @@ fn run_headless(s: &Scenario, out: &Path, watch: &mut dyn Monitor) -> anyhow::Re
     }
 }
 
-fn install_ctrlc() -> Arc<AtomicBool> {
+pub(crate) fn install_ctrlc() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     // Ignore install errors (a handler may already exist, e.g. inside a test harness). The first
-    // Ctrl-C (or SIGTERM) stops at the next step boundary, with every output flushed; a second
-    // one exits at once, for whatever still waits after it (a viewer that takes no frames).
+    // Ctrl-C (or SIGTERM) sets the flag — a run stops at the next step boundary, the debugger's
+    // window closes, every output flushed; a second one exits at once, for whatever still waits
+    // after it (a viewer that takes no frames).
     let _ = ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
             eprintln!("interrupted twice: exiting now (outputs already written are complete; the last ones may not be)");

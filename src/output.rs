@@ -82,3 +82,14 @@ pub fn write_final(path: &Path, world: &World) -> std::io::Result<()> {
     }
     out.flush()
 }
+
+/// Creates a command's output folder (`--out`), or says which and how to mend it: before the
+/// work, so that nothing is computed that cannot be written.
+pub fn create_out(out: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot create {}: {e}\n  fix: give --out a folder that can be written",
+            out.display()
+        )
+    })
+}

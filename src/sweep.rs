@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{self, MohrCoulomb, Summary};
 use crate::biaxial;
 use crate::contact::NormalModel;
-use crate::scenario::{Scenario, ScenarioSpec};
+use crate::scenario::{BadInput, Scenario, ScenarioSpec};
 
 /// A sweep file.
 #[derive(Clone, Debug, Deserialize)]
@@ -60,14 +60,9 @@ pub struct Sweep {
 
 /// Reads a sweep file and checks every run's scenario.
 pub fn load(path: &Path) -> anyhow::Result<Sweep> {
-    read(path).map_err(|e| BadSweep(format!("{e:#}")).into())
+    // Every error here is the sweep file's (or its base's): bad input.
+    read(path).map_err(|e| BadInput(format!("{e:#}")).into())
 }
-
-/// A sweep file (or its base scenario) that cannot be run; the message names the file, the
-/// line where there is one, and the fix. `dem` exits with 2 for it, as for a bad scenario.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadSweep(String);
 
 /// `path:line: message` of a TOML error (the line of its span, when it has one).
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
@@ -229,12 +224,7 @@ pub fn run(
         .unwrap_or_else(|| out.join("preparations"));
     // The folders first: a sweep that cannot write its results must not compute them first.
     for dir in [out, cache.as_path()] {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            anyhow::anyhow!(
-                "cannot create {}: {e}\n  fix: give --out a folder that can be written",
-                dir.display()
-            )
-        })?;
+        crate::output::create_out(dir)?;
     }
     let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
     let done = |k: usize| out.join(names[k]).join("summary.json").exists();

@@ -52,7 +52,7 @@ pub(crate) struct Logger {
     force_scale: f64,
     /// The recording streams to a viewer (`--connect`, `--spawn`): its last flush waits at
     /// most [`LIVE_FLUSH`].
-    pub live: bool,
+    live: bool,
 }
 
 /// How long the last flush waits for a viewer to take the frames. Rerun's gRPC client waits
@@ -75,6 +75,7 @@ impl Logger {
         document: &str,
         world: &World,
         display: Display,
+        live: bool,
     ) -> anyhow::Result<Self> {
         let radius = world.particles.by_id(&world.particles.radius);
         rec.log_static(
@@ -126,7 +127,7 @@ impl Logger {
             stress_curve: Vec::new(),
             volume_curve: Vec::new(),
             force_scale: 0.0,
-            live: false,
+            live,
         })
     }
 

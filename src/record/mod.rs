@@ -270,8 +270,8 @@ impl Recorder {
     ) -> anyhow::Result<Self> {
         anyhow::ensure!(!options.sinks.is_empty(), "a recording needs a sink");
         let rec = open(&options.sinks, name)?;
-        let mut logger = logger::Logger::new(rec, document, world, options.display)?;
-        logger.live = (options.sinks.iter()).any(|s| matches!(s, Sink::Connect(_) | Sink::Spawn));
+        let live = (options.sinks.iter()).any(|s| matches!(s, Sink::Connect(_) | Sink::Spawn));
+        let mut logger = logger::Logger::new(rec, document, world, options.display, live)?;
         let (tx, rx) = mpsc::sync_channel(options.queue.max(1));
         let handle = std::thread::Builder::new()
             .name("dem-recorder".into())
@@ -408,14 +408,13 @@ pub fn check_viewer(url: &str) -> anyhow::Result<()> {
         .map_err(|e| fail(format!("cannot resolve {authority}: {e}")))?
         .collect();
     let timeout = std::time::Duration::from_secs(2);
-    match addrs.iter().find_map(|a| {
-        TcpStream::connect_timeout(a, timeout)
-            .err()
-            .is_none()
-            .then_some(a)
-    }) {
-        Some(_) => Ok(()),
-        None => Err(fail(format!("no viewer answers at {authority}"))),
+    if addrs
+        .iter()
+        .any(|a| TcpStream::connect_timeout(a, timeout).is_ok())
+    {
+        Ok(())
+    } else {
+        Err(fail(format!("no viewer answers at {authority}")))
     }
 }
 

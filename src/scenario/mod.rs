@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec2;
 
-pub use error::{line_of, ScenarioError};
+pub use error::{line_of, BadInput, ScenarioError};
 pub use spec::*;
 
 use crate::contact::{ContactLaw, CoulombFriction, LinearNormal, LudingNormal, NormalModel};
@@ -381,21 +381,15 @@ impl Ctx {
             "the time between output rows in seconds",
         )?;
         // Shorter than a step, either would run silently as one step.
-        for (field, v, what) in [
-            ("simulation.duration", duration, "the run"),
-            ("simulation.output_interval", interval, "a row"),
+        for (key, v, what) in [
+            ("duration", duration, "the run"),
+            ("output_interval", interval, "a row"),
         ] {
             if v < dt {
                 return Err(self.err(
-                    field,
-                    format!(
-                        "{} = {v:e} s is shorter than one time step ({dt:.4e} s)",
-                        &field[11..]
-                    ),
-                    format!(
-                        "give {what} at least one step: {} ≥ {dt:.4e} s",
-                        &field[11..]
-                    ),
+                    &join("simulation", key),
+                    format!("{key} = {v:e} s is shorter than one time step ({dt:.4e} s)"),
+                    format!("give {what} at least one step: {key} ≥ {dt:.4e} s"),
                 ));
             }
         }
@@ -419,21 +413,12 @@ impl Ctx {
         let steps = (duration / dt).round().max(1.0) as u64;
         let output_every = ((interval / dt).round() as u64).max(1);
         // A stress-controlled wall's damping is integrated explicitly: stable for γ_w Δt/m_w < 2.
+        // (A biaxial scenario's walls are made fixed here and checked below.)
         for (k, w) in walls.iter().enumerate() {
             if let WallControl::Stress { mass, damping, .. } = w.control {
-                let c = damping * dt / mass;
-                if c >= 2.0 {
-                    let field = if spec.biaxial.is_some() {
-                        "biaxial.wall_damping".to_owned()
-                    } else {
-                        format!("walls[{k}].motion.damping")
-                    };
-                    return Err(self.err(
-                        &field,
-                        format!("wall \"{}\": damping·dt/mass = {damping:e}·{dt:.4e}/{mass:e} = {} ≥ 2: its explicit damping is unstable", w.name, ratio(c)),
-                        format!("make the wall heavier (mass ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", damping * dt, 2.0 * mass / dt),
-                    ));
-                }
+                let field = format!("walls[{k}].motion.damping");
+                let wall = (format!("wall \"{}\": ", w.name), "the wall heavier (mass");
+                self.explicit_damping(&field, wall, damping, mass, dt)?;
             }
         }
         if let Some(b) = &spec.biaxial {
@@ -888,6 +873,27 @@ impl Ctx {
         ])
     }
 
+    /// A stress-controlled wall's damping γ on a wall of `mass`, integrated explicitly: stable
+    /// for γ Δt/m_w < 2. `(wall, heavier)` name the wall and what to make heavier in the messages.
+    fn explicit_damping(
+        &self,
+        field: &str,
+        (wall, heavier): (String, &str),
+        damping: f64,
+        mass: f64,
+        dt: f64,
+    ) -> Res<()> {
+        let c = damping * dt / mass;
+        if c < 2.0 {
+            return Ok(());
+        }
+        Err(self.err(
+            field,
+            format!("{wall}damping·dt/mass = {damping:e}·{dt:.4e}/{mass:e} = {} ≥ 2: its explicit damping is unstable", ratio(c)),
+            format!("make {heavier} ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", damping * dt, 2.0 * mass / dt),
+        ))
+    }
+
     /// The biaxial walls' explicit damping, stable for γ Δt/m_w < 2: the loading's
     /// `wall_damping`, and the preparation's γ = p·L/speed (both on walls of `wall_mass`).
     fn biaxial_wall_stability(&self, b: &BiaxialSpec, dt: f64, particle_area: f64) -> Res<()> {
@@ -899,14 +905,11 @@ impl Ctx {
             )?;
         }
         let m = b.wall_mass;
-        let c = b.wall_damping * dt / m;
-        if c >= 2.0 {
-            return Err(self.err(
-                "biaxial.wall_damping",
-                format!("the side wall's damping·dt/mass = {:e}·{dt:.4e}/{m:e} = {} ≥ 2: its explicit damping is unstable", b.wall_damping, ratio(c)),
-                format!("make the walls heavier (biaxial.wall_mass ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", b.wall_damping * dt, 2.0 * m / dt),
-            ));
-        }
+        let wall = (
+            "the side wall's ".to_owned(),
+            "the walls heavier (biaxial.wall_mass",
+        );
+        self.explicit_damping("biaxial.wall_damping", wall, b.wall_damping, m, dt)?;
         let speed = crate::biaxial::preparation_speed_of(b);
         let damping = crate::biaxial::preparation_damping_of(b, particle_area);
         let c = damping * dt / m;

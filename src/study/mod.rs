@@ -11,7 +11,7 @@ use std::path::Path;
 /// accuracy.png (error against steps per contact) and work_precision.png (error against run
 /// time). Returns the markdown table.
 pub fn run_accuracy(out: &Path) -> anyhow::Result<String> {
-    create_out(out)?;
+    crate::output::create_out(out)?;
     let curves = accuracy::analytic(&accuracy::RESOLUTIONS);
     let mut md = String::new();
     writeln!(md, "| quantity | exact | observed order | error at 10 / 40 / 160 / 640 steps per contact | run time at 40 / 640 |")?;
@@ -146,7 +146,7 @@ fn biaxial_study(out: &Path) -> anyhow::Result<String> {
 /// `dem study stability`: the measured limit of the pressed-disk oscillation for ζ = 0, 0.1,
 /// 0.5 against the bound → OUT/stability.md. Returns the table.
 pub fn run_stability(out: &Path) -> anyhow::Result<String> {
-    create_out(out)?;
+    crate::output::create_out(out)?;
     let mut md = String::new();
     writeln!(
         md,
@@ -202,14 +202,4 @@ pub fn run_stability(out: &Path) -> anyhow::Result<String> {
     )?;
     std::fs::write(out.join("stability.md"), &md)?;
     Ok(md)
-}
-
-/// Creates a study's output folder, or says which and how to mend it.
-fn create_out(out: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(out).map_err(|e| {
-        anyhow::anyhow!(
-            "cannot create {}: {e}\n  fix: give --out a folder that can be written",
-            out.display()
-        )
-    })
 }

@@ -52,19 +52,11 @@ pub fn has_display() -> bool {
         .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
 }
 
-/// Opens the window on `source`; returns when it is closed.
-/// Opens the window; returns true when Ctrl-C (or SIGTERM) closed it. The first interrupt
-/// closes the window as its close button does — the simulation stops at a step boundary and
-/// the recording is flushed — a second exits at once.
+/// Opens the window on `source`; returns when it is closed, true when Ctrl-C (or SIGTERM)
+/// closed it: the first interrupt closes the window as its close button does (the simulation
+/// stops at a step boundary, the recording is flushed), a second exits at once.
 pub fn view(source: Source, screenshot: Option<Screenshot>) -> anyhow::Result<bool> {
-    let interrupted = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let flag = interrupted.clone();
-    let _ = ctrlc::set_handler(move || {
-        if flag.swap(true, std::sync::atomic::Ordering::SeqCst) {
-            eprintln!("interrupted twice: exiting now");
-            std::process::exit(130);
-        }
-    });
+    let interrupted = crate::cli::install_ctrlc();
     let main_thread = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the viewer's runtime")?;
     let (title, rx, sim) = match source {
@@ -174,7 +166,6 @@ fn simulate(
     }
 }
 
-/// Feeds a saved recording to the viewer.
 /// Refuses a file that is not a Rerun recording before a window opens on nothing: an empty one,
 /// or one that does not start as an .rrd does (`RRF`, then the format's version). A recording
 /// cut off (by a kill) opens: it is read up to where it ends, with a warning.
@@ -198,6 +189,7 @@ pub fn check_recording(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Feeds a saved recording to the viewer.
 fn replay(path: &Path) -> anyhow::Result<re_log_channel::LogReceiver> {
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
