@@ -58,39 +58,73 @@ fn spec(s: &Scenario) -> &BiaxialSpec {
     s.spec.biaxial.as_ref().expect("a biaxial scenario")
 }
 
-/// A stable key of everything the preparation depends on (FNV-1a of its canonical JSON), so
-/// runs that differ only in friction, cohesion or loading rate share one preparation.
-pub fn preparation_key(s: &Scenario) -> String {
+/// Everything a preparation reads, and nothing else: [`prepared`] builds the world and the
+/// compression from this value alone, and the cache key is the hash of it, so two scenarios
+/// share a preparation exactly when they would compute the same one (gravity had been left out
+/// of a hand-written key, and two runs that differed in it shared one packing).
+#[derive(Clone, Debug, Serialize)]
+pub struct PreparationInputs {
+    /// The generated disks in the large box, at rest or with the gas speed of the scenario.
+    pub particles: crate::particles::Particles,
+    /// The box's four walls (frictionless, cohesionless), as the scenario builds them.
+    pub walls: Vec<crate::walls::Wall>,
+    /// The preparation's law: the scenario's normal law without cohesion, no friction.
+    pub law: ContactLaw,
+    /// Time step, gravity, skin, overlap limit (and the time step a diagnosis suggests).
+    pub settings: crate::world::Settings,
+    /// The compression protocol: pressure, wall mass and damping, stages, relaxation criterion.
+    pub compression: Compression,
+}
+
+/// The inputs of `s`'s preparation.
+pub fn preparation_inputs(s: &Scenario) -> PreparationInputs {
     let b = spec(s);
-    let normal = s.law.normal.without_cohesion();
-    let key = serde_json::json!({
-        "particles": serde_json::to_value(&s.spec.particles.generate).unwrap_or_default(),
-        "density": s.spec.particles.density,
-        "normal": serde_json::to_value(normal).unwrap_or_default(),
-        "pressure": b.pressure, "wall_mass": b.wall_mass, "speed": preparation_speed(s),
-        "ratio": b.relaxed_kinetic_ratio, "max_time": b.preparation_max_time,
-        "dt": s.dt, "skin": s.settings.skin, "max_overlap": s.settings.max_overlap,
-        "version": 2,
-    })
-    .to_string();
-    fnv1a(&key)
+    PreparationInputs {
+        particles: s.particles.clone(),
+        walls: s.walls.clone(),
+        law: preparation_law(&s.law),
+        settings: s.settings.clone(),
+        compression: Compression {
+            pressure: b.pressure,
+            wall_mass: b.wall_mass,
+            wall_damping: preparation_damping(s),
+            fast_speed: 2.0,
+            switch_fraction: 0.75,
+            kinetic_ratio: b.relaxed_kinetic_ratio,
+            stress_tolerance: 0.01,
+            check_every: ((1e-3 / s.dt).round() as u64).max(1),
+            max_steps: (b.preparation_max_time / s.dt).round() as u64,
+        },
+    }
+}
+
+/// A stable key of everything the preparation depends on: FNV-1a of the canonical JSON of its
+/// [`PreparationInputs`], so runs that differ only in friction, cohesion or loading rate share
+/// one preparation, and runs that differ in anything the preparation reads do not.
+pub fn preparation_key(s: &Scenario) -> String {
+    key_of(&preparation_inputs(s))
+}
+
+/// FNV-1a of `value`'s JSON with the key format's version.
+fn key_of(value: &impl Serialize) -> String {
+    let json = serde_json::json!({ "inputs": value, "version": 3 });
+    fnv1a(&json.to_string())
 }
 
 /// A stable key of everything a loading's trajectory depends on but its length: the
 /// preparation, the law, the loading (pressure, period, final strain, the side wall's mass and
-/// damping), the time step and the rows' interval. A restart file is resumed only by a scenario
-/// of the same key (a longer `duration` continues the loading).
+/// damping), the settings (time step, gravity, skin, overlap limit) and the rows' interval. A
+/// restart file is resumed only by a scenario of the same key (a longer `duration` continues
+/// the loading).
 pub fn loading_key(s: &Scenario) -> String {
     let b = spec(s);
-    let key = serde_json::json!({
+    key_of(&serde_json::json!({
         "preparation": preparation_key(s),
-        "law": serde_json::to_value(s.law).unwrap_or_default(),
+        "law": s.law,
         "pressure": b.pressure, "period": b.period, "final_strain": b.final_strain,
         "wall_mass": b.wall_mass, "wall_damping": b.wall_damping,
-        "dt": s.dt, "output_every": s.output_every,
-    })
-    .to_string();
-    fnv1a(&key)
+        "settings": s.settings, "output_every": s.output_every,
+    }))
 }
 
 /// FNV-1a of `text`, as 16 hex digits.
@@ -135,19 +169,9 @@ pub fn prepared_watched(
     }
     let b = spec(s);
     // (The walls' explicit damping, γ Δt/m_w < 2, is checked with the scenario.)
-    let mut w = s.world();
-    w.law = preparation_law(&s.law);
-    let c = Compression {
-        pressure: b.pressure,
-        wall_mass: b.wall_mass,
-        wall_damping: preparation_damping(s),
-        fast_speed: 2.0,
-        switch_fraction: 0.75,
-        kinetic_ratio: b.relaxed_kinetic_ratio,
-        stress_tolerance: 0.01,
-        check_every: ((1e-3 / s.dt).round() as u64).max(1),
-        max_steps: (b.preparation_max_time / s.dt).round() as u64,
-    };
+    let inputs = preparation_inputs(s);
+    let mut w = World::new(inputs.particles, inputs.walls, inputs.law, inputs.settings);
+    let c = inputs.compression;
     watch.event(
         &w,
         Level::Info,
@@ -214,6 +238,14 @@ pub fn preparation_damping_of(b: &BiaxialSpec, particle_area: f64) -> f64 {
 pub fn start_loading(mut w: World, s: &Scenario) -> (World, Loading) {
     let b = spec(s);
     w.law = s.law;
+    // The loading runs under the scenario's settings: a preparation read from the cache was
+    // made under the same ones (they are part of its key), and a world prepared another way (a
+    // study's re-timed copy) keeps its clock through `set_dt`. (The cached world's gravity had
+    // been kept.)
+    if w.settings.dt != s.settings.dt {
+        w.set_dt(s.settings.dt);
+    }
+    w.settings = s.settings.clone();
     let state = measure::measure_box(&w);
     w.set_wall_control(
         1,

@@ -7,7 +7,7 @@ use crate::walls::{WallControl, WallLength};
 use crate::world::World;
 
 /// Settings of an isotropic compression.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Compression {
     /// External pressure p on the moving walls, N/m.
     pub pressure: f64,

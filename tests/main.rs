@@ -11,6 +11,7 @@ mod determinism;
 mod energy;
 mod fields;
 mod friction;
+mod keys;
 mod lanes;
 mod locality;
 mod luding_law;

@@ -3,12 +3,12 @@
 //! Every field's doc gives its unit, default and effect. See `scenarios/*.toml` for examples
 //! and README.md for the full reference.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::contact::FrictionLoad;
 
 /// A scenario file.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
     /// Free text shown by `dem check` and in recordings.
@@ -32,7 +32,7 @@ pub struct ScenarioSpec {
 }
 
 /// `[recording]`: the frames of a Rerun recording. Used only when a recording is asked for.
-#[derive(Clone, Debug, Deserialize, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RecordingSpec {
     /// Steps between frames. Default: one frame per `output_interval`, but at least 1/400 of the
@@ -87,9 +87,7 @@ fn default_queue() -> usize {
 }
 
 /// The per-disk field a recording colours the disks by.
-#[derive(
-    Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, serde::Serialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum ColourField {
     /// |displacement − affine displacement of the box| since the phase began, in mean diameters.
@@ -131,7 +129,7 @@ impl ColourField {
 /// `[biaxial]`: frictionless isotropic preparation at `pressure`, then loading with the
 /// `[contact]` law: left and bottom walls fixed, top wall on the cosine down to `final_strain`,
 /// right wall held at `pressure`. Walls are frictionless and cohesionless (as in the paper).
-#[derive(Clone, Debug, Deserialize, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BiaxialSpec {
     /// Side pressure p, N/m: the preparation pressure and the right wall's pressure in loading.
@@ -189,7 +187,7 @@ fn default_prep_time() -> f64 {
 }
 
 /// `[simulation]`
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
     /// Time step Δt, s, or `"auto"` = t_c/50 with t_c the collision time of the stiffest
@@ -212,7 +210,7 @@ pub struct SimulationSpec {
 }
 
 /// A time step: a number of seconds or the keyword `"auto"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(untagged)]
 pub enum TimeStepSpec {
     /// Seconds.
@@ -222,7 +220,7 @@ pub enum TimeStepSpec {
 }
 
 /// The normal force law.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum LawKind {
     /// Linear spring-dashpot: needs `k`.
@@ -232,7 +230,7 @@ pub enum LawKind {
 }
 
 /// `[contact]`
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
     /// `"linear"` or `"luding"`. Required.
@@ -266,7 +264,7 @@ pub struct ContactSpec {
 }
 
 /// `[particles]`
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesSpec {
     /// Areal density ρ, kg/m²: mass m = ρ π a². Required unless every listed particle has a mass.
@@ -279,7 +277,7 @@ pub struct ParticlesSpec {
 }
 
 /// One explicit particle.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ParticleSpec {
     /// Centre x, m.
@@ -302,7 +300,7 @@ pub struct ParticleSpec {
 }
 
 /// Randomly placed particles without overlap.
-#[derive(Clone, Debug, Deserialize, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GenerateSpec {
     /// Number of particles.
@@ -321,7 +319,7 @@ pub struct GenerateSpec {
 }
 
 /// `[[walls]]`
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct WallSpec {
     /// Name, unique; used in `series.csv` columns `wall_<name>_x` etc.
@@ -354,7 +352,7 @@ impl Default for MotionSpec {
 }
 
 /// Wall motion, `motion = { type = "…", … }`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum MotionSpec {
     /// Never moves (the default). A struct variant, so that a key given with it is refused as
