@@ -2,6 +2,7 @@
 //! fraction ≈ 0.85, k2 = 1e5 N/m, μ = 0.5, Δt = 2e-7 s), and its timing in ns per
 //! particle-step. Used by `dem bench` and `benches/step.rs`.
 
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use glam::DVec2;
@@ -97,17 +98,21 @@ fn settings() -> Settings {
 /// p = 100 N/m until relaxed); larger ones tile such a packing. The result is cached in the
 /// system's temporary folder (it costs some seconds to make). Fails for `n` = 0, and names the
 /// size if its preparation does not relax.
-pub fn jammed_packing(n: usize, seed: u64) -> anyhow::Result<(Particles, DVec2)> {
+pub fn jammed_packing(
+    n: usize,
+    seed: u64,
+    stop: &AtomicBool,
+) -> anyhow::Result<(Particles, DVec2)> {
     anyhow::ensure!(
         n > 0,
         "a benchmark packing needs at least one disk (got --n 0): give --n 1 or more"
     );
     if n <= MAX_TILE {
-        return compressed_tile(n, seed);
+        return compressed_tile(n, seed, stop);
     }
     let k = (n as f64 / 2000.0).sqrt().ceil() as usize;
     let tile_n = (n as f64 / (k * k) as f64).round() as usize;
-    let (tile, size) = compressed_tile(tile_n, seed)?;
+    let (tile, size) = compressed_tile(tile_n, seed, stop)?;
     let mut out = Particles::default();
     for ty in 0..k {
         for tx in 0..k {
@@ -132,7 +137,7 @@ pub fn jammed_packing(n: usize, seed: u64) -> anyhow::Result<(Particles, DVec2)>
 /// runs out of room there, and those start looser.
 const PLACEMENT_FRACTIONS: [f64; 5] = [0.38, 0.34, 0.30, 0.26, 0.22];
 
-fn compressed_tile(n: usize, seed: u64) -> anyhow::Result<(Particles, DVec2)> {
+fn compressed_tile(n: usize, seed: u64, stop: &AtomicBool) -> anyhow::Result<(Particles, DVec2)> {
     let cache = std::env::temp_dir().join(format!("dem-bench-packing-{n}-{seed}-v7.csv"));
     if let Some(found) = read_cache(&cache) {
         return Ok(found);
@@ -184,9 +189,16 @@ fn compressed_tile(n: usize, seed: u64) -> anyhow::Result<(Particles, DVec2)> {
         check_every: 2_000,
         max_steps: 2_000_000,
     };
-    let relaxed =
-        prepare::compress_box(&mut world, &compression, &mut crate::monitor::Unwatched)
-            .map_err(|d| anyhow::anyhow!("the benchmark packing of {n} disks blew up: {d}"))?;
+    let relaxed = prepare::compress_box(
+        &mut world,
+        &compression,
+        &mut crate::monitor::Unwatched,
+        stop,
+    )
+    .map_err(|d| anyhow::anyhow!("the benchmark packing of {n} disks blew up: {d}"))?;
+    if relaxed.interrupted {
+        return Err(crate::monitor::Interrupted.into());
+    }
     anyhow::ensure!(
         relaxed.converged,
         "the benchmark packing of {n} disks did not relax in {} steps (kinetic ratio {:e}): \
@@ -242,9 +254,9 @@ fn write_cache(path: &std::path::Path, p: &Particles, size: DVec2) {
 /// Writes the jammed packing of `n` disks that [`bench_world`] steps (tiles included) to `path`:
 /// a first line `width,height` (m), then one line `x,y,radius,mass` (m, m, m, kg) per disk. The
 /// LAMMPS comparison (`benches/lammps/compare.py`) reads it, so both codes run the same disks.
-pub fn write_packing(n: usize, path: &std::path::Path) -> anyhow::Result<()> {
+pub fn write_packing(n: usize, path: &std::path::Path, stop: &AtomicBool) -> anyhow::Result<()> {
     use anyhow::Context;
-    let (p, size) = jammed_packing(n, 1)?;
+    let (p, size) = jammed_packing(n, 1, stop)?;
     std::fs::write(path, packing_text(&p, size)).with_context(|| {
         format!(
             "could not write the packing to {} (--packing-out): give a path in a writable folder",
@@ -256,7 +268,13 @@ pub fn write_packing(n: usize, path: &std::path::Path) -> anyhow::Result<()> {
 /// The benchmark world: the jammed packing of `n` disks between fixed walls, with `law`
 /// (errors as [`jammed_packing`]).
 pub fn bench_world(n: usize, law: BenchLaw) -> anyhow::Result<World> {
-    let (p, size) = jammed_packing(n, 1)?;
+    bench_world_until(n, law, &crate::monitor::NEVER)
+}
+
+/// [`bench_world`], its preparation (when the packing is not cached) ended early with the error
+/// [`crate::monitor::Interrupted`] when `stop` is set.
+pub fn bench_world_until(n: usize, law: BenchLaw, stop: &AtomicBool) -> anyhow::Result<World> {
+    let (p, size) = jammed_packing(n, 1, stop)?;
     let law = law.law();
     Ok(World::new(p, box_walls(size, law), law, settings()))
 }
@@ -293,6 +311,7 @@ pub fn time_steps_repeated(
     steps: u64,
     repeat: usize,
     watch: &mut dyn crate::monitor::Monitor,
+    stop: &std::sync::atomic::AtomicBool,
 ) -> anyhow::Result<Timing> {
     let n = world.particles.len();
     let blew_up = |d: crate::diagnostics::Diagnosis| {
@@ -300,7 +319,9 @@ pub fn time_steps_repeated(
             "the benchmark scene of {n} disks blew up (a defect: please report it): {d}"
         )
     };
-    world.run(steps / 10).map_err(blew_up)?;
+    if world.run_until(steps / 10, stop).map_err(blew_up)? < steps / 10 {
+        return Err(crate::monitor::Interrupted.into());
+    }
     let (builds, build_seconds) = (world.neighbour_builds, world.neighbour_build_seconds);
     let context = crate::monitor::Context {
         phase: crate::monitor::Phase::Run,
@@ -310,7 +331,9 @@ pub fn time_steps_repeated(
     let mut times: Vec<f64> = (0..repeat.max(1))
         .map(|_| {
             let start = Instant::now();
-            crate::monitor::run(world, steps, watch, &context).map_err(blew_up)?;
+            if !crate::monitor::run(world, steps, watch, &context, stop).map_err(blew_up)? {
+                return Err(crate::monitor::Interrupted.into());
+            }
             Ok(start.elapsed().as_secs_f64())
         })
         .collect::<anyhow::Result<_>>()?;

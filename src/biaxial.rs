@@ -147,8 +147,9 @@ fn preparation_law(law: &ContactLaw) -> ContactLaw {
 
 /// The prepared (relaxed) packing: from `cache/prep-<key>.json` when present, else made by
 /// frictionless, cohesionless isotropic compression at p and saved there.
-pub fn prepared(s: &Scenario, cache: &Path) -> anyhow::Result<World> {
-    prepared_watched(s, cache, &mut Unwatched)
+/// A set `stop` ends it early with the error [`monitor::Interrupted`] (nothing is cached).
+pub fn prepared(s: &Scenario, cache: &Path, stop: &AtomicBool) -> anyhow::Result<World> {
+    prepared_watched(s, cache, &mut Unwatched, stop)
 }
 
 /// [`prepared`], with a monitor that sees the preparation (when it is not cached).
@@ -156,6 +157,7 @@ pub fn prepared_watched(
     s: &Scenario,
     cache: &Path,
     watch: &mut dyn Monitor,
+    stop: &AtomicBool,
 ) -> anyhow::Result<World> {
     let path = cache.join(format!("prep-{}.json", preparation_key(s)));
     if path.exists() {
@@ -180,11 +182,15 @@ pub fn prepared_watched(
             b.pressure
         ),
     );
-    let relaxed = prepare::compress_box(&mut w, &c, watch).map_err(|d| {
+    let relaxed = prepare::compress_box(&mut w, &c, watch, stop).map_err(|d| {
         watch.event(&w, Level::Error, &format!("the preparation blew up: {d}"));
         // The diagnosis stays in the error, so that `dem` exits with 3 for it as for a loading's.
         anyhow::Error::new(d).context("the preparation blew up")
     })?;
+    if relaxed.interrupted {
+        watch.event(&w, Level::Warning, "preparation: interrupted (Ctrl-C)");
+        return Err(monitor::Interrupted.into());
+    }
     watch.event(
         &w,
         Level::Info,
@@ -360,7 +366,7 @@ pub fn run_watched(
             (w, loading, std::io::BufWriter::new(series))
         }
         None => {
-            let (w, loading) = start_loading(prepared_watched(s, cache, watch)?, s);
+            let (w, loading) = start_loading(prepared_watched(s, cache, watch, stop)?, s);
             let mut series = std::io::BufWriter::new(std::fs::File::create(&series_path)?);
             writeln!(series, "{HEADER}")?;
             (w, loading, series)
@@ -439,8 +445,10 @@ pub fn run_watched(
             break End::Interrupted;
         }
         let chunk = s.output_every - done % s.output_every;
-        if let Err(d) = monitor::run(&mut w, chunk.min(total - done), watch, &context) {
-            break End::BlewUp(d);
+        match monitor::run(&mut w, chunk.min(total - done), watch, &context, stop) {
+            Ok(true) => {}
+            Ok(false) => break End::Interrupted,
+            Err(d) => break End::BlewUp(d),
         }
         bar.set_position(w.step - loading.step0);
     };

@@ -252,6 +252,8 @@ pub fn main() -> ExitCode {
             let is = |f: fn(&(dyn std::error::Error + 'static)) -> bool| e.chain().any(f);
             if is(|c| c.is::<BadInput>()) {
                 ExitCode::from(2)
+            } else if is(|c| c.is::<crate::monitor::Interrupted>()) {
+                ExitCode::from(130)
             } else if is(|c| c.is::<crate::diagnostics::Diagnosis>()) {
                 ExitCode::from(3)
             } else {
@@ -398,7 +400,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Study { which, out } => {
             match which {
                 StudyKind::Accuracy => {
-                    let table = crate::study::run_accuracy(&out)?;
+                    let table = crate::study::run_accuracy(&out, &install_ctrlc())?;
                     print!("{table}");
                     eprintln!(
                         "wrote {0}/accuracy.md, accuracy.json, accuracy.png, work_precision.png",
@@ -406,7 +408,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                     );
                 }
                 StudyKind::Stability => {
-                    let table = crate::study::run_stability(&out)?;
+                    let table = crate::study::run_stability(&out, &install_ctrlc())?;
                     print!("{table}");
                     eprintln!("wrote {}/stability.md", out.display());
                 }
@@ -431,11 +433,19 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                         n.len()
                     );
                 };
-                crate::bench::write_packing(n, path)?;
+                crate::bench::write_packing(n, path, &install_ctrlc())?;
             }
             Encoding::limit(pair_loop.unwrap_or(Encoding::Avx512));
             eprintln!("pair loop: {:?}", Encoding::current());
-            run_bench(&n, &threads, steps, &law, record_every, repeat)?;
+            run_bench(
+                &n,
+                &threads,
+                steps,
+                &law,
+                record_every,
+                repeat,
+                &install_ctrlc(),
+            )?;
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -806,8 +816,10 @@ fn run_headless(s: &Scenario, out: &Path, watch: &mut dyn Monitor) -> anyhow::Re
             break End::Interrupted;
         }
         let chunk = s.output_every.min(s.steps - world.step);
-        if let Err(d) = monitor::run(&mut world, chunk, watch, &context) {
-            break End::BlewUp(d);
+        match monitor::run(&mut world, chunk, watch, &context, &stop) {
+            Ok(true) => {}
+            Ok(false) => break End::Interrupted,
+            Err(d) => break End::BlewUp(d),
         }
         bar.set_position(world.step);
     };
@@ -851,7 +863,14 @@ fn run_headless(s: &Scenario, out: &Path, watch: &mut dyn Monitor) -> anyhow::Re
     }
 }
 
+/// The process's stop flag, set by the first Ctrl-C or SIGTERM (the handler is installed on the
+/// first call; every call returns the same flag).
 pub(crate) fn install_ctrlc() -> Arc<AtomicBool> {
+    static STOP: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    STOP.get_or_init(install_handler).clone()
+}
+
+fn install_handler() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     // Ignore install errors (a handler may already exist, e.g. inside a test harness). The first
@@ -909,6 +928,7 @@ fn run_bench(
     laws: &[BenchLaw],
     record_every: Option<u64>,
     repeat: usize,
+    stop: &AtomicBool,
 ) -> anyhow::Result<()> {
     println!(
         "{:<26} {:>9} {:>7} {:>8} {:>12} {:>8} {:>10} {:>8} {:>14} {:>8}{}",
@@ -936,12 +956,13 @@ fn run_bench(
                 let pool = thread_pool(Some(t))?;
                 let (timing, bytes) = pool.install(|| -> anyhow::Result<_> {
                     let before = resident_bytes();
-                    let mut world = bench::bench_world(n, law)?;
+                    let mut world = bench::bench_world_until(n, law, stop)?;
                     let timing = bench::time_steps_repeated(
                         &mut world,
                         steps,
                         repeat,
                         &mut crate::monitor::Unwatched,
+                        stop,
                     )?;
                     // The world's memory: resident set now less before it was built.
                     Ok((timing, resident_bytes().saturating_sub(before)))
@@ -949,7 +970,7 @@ fn run_bench(
                 let recorded = match record_every {
                     Some(k) => {
                         let (t, frames) =
-                            pool.install(|| bench_recording(n, law, steps, k, repeat))?;
+                            pool.install(|| bench_recording(n, law, steps, k, repeat, stop))?;
                         format!(
                             "  {:>12.1} {:>+6.1} %  {} ({})",
                             t.ns_per_particle_step,
@@ -998,12 +1019,13 @@ fn bench_recording(
     steps: u64,
     k: u64,
     repeat: usize,
+    stop: &AtomicBool,
 ) -> anyhow::Result<(bench::Timing, (u64, u64))> {
     #[cfg(feature = "recording")]
     {
         use crate::monitor::{Cadence, Display};
         use crate::record::{Options, Recorder, Sink};
-        let mut world = bench::bench_world(n, law)?;
+        let mut world = bench::bench_world_until(n, law, stop)?;
         let path = std::env::temp_dir().join(format!("dem-bench-{}-{n}.rrd", std::process::id()));
         let options = Options {
             sinks: vec![Sink::Save(path.clone())],
@@ -1017,7 +1039,7 @@ fn bench_recording(
             queue: crate::scenario::RecordingSpec::default().queue,
         };
         let mut rec = Recorder::start_named(&options, "bench", "`dem bench` scene", &world)?;
-        let t = bench::time_steps_repeated(&mut world, steps, repeat, &mut rec);
+        let t = bench::time_steps_repeated(&mut world, steps, repeat, &mut rec, stop);
         let report = rec.finish()?;
         let t = t?;
         let _ = std::fs::remove_file(&path);
@@ -1025,7 +1047,7 @@ fn bench_recording(
     }
     #[cfg(not(feature = "recording"))]
     {
-        let _ = (n, law, steps, k, repeat);
+        let _ = (n, law, steps, k, repeat, stop);
         anyhow::bail!("this `dem` was built without recording (default features include it)")
     }
 }

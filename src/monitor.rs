@@ -5,6 +5,8 @@
 //! frames and hands it the world there. [`Unwatched`] is the monitor of a run nobody watches:
 //! it never asks for a frame, so the loop pays one branch per chunk of steps and builds nothing.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use crate::diagnostics::Diagnosis;
 use crate::world::World;
 
@@ -132,22 +134,44 @@ impl Cadence {
     }
 }
 
-/// Runs `steps` steps of `world`, stopping at each frame the monitor wants to hand it the world.
+/// A stop flag that nobody sets, for runs that cannot be interrupted.
+pub static NEVER: AtomicBool = AtomicBool::new(false);
+
+/// A run stopped by the user (Ctrl-C, SIGTERM, the debugger's window closing) before it was
+/// done. Its outputs are complete up to the stop; `dem` exits with 130 for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Interrupted;
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted (Ctrl-C or SIGTERM)")
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// Runs `steps` steps of `world`, stopping at each frame the monitor wants to hand it the world,
+/// and at the first step boundary after `stop` is set: Ok(true) when every step ran, Ok(false)
+/// when `stop` ended it early.
 pub fn run(
     world: &mut World,
     steps: u64,
     monitor: &mut dyn Monitor,
     context: &Context,
-) -> Result<(), Diagnosis> {
+    stop: &AtomicBool,
+) -> Result<bool, Diagnosis> {
     let mut left = steps;
     while left > 0 {
         let to_frame = monitor.steps_to_frame(world);
         let chunk = left.min(to_frame);
-        world.run(chunk)?;
-        left -= chunk;
-        if chunk == to_frame {
+        let ran = world.run_until(chunk, stop)?;
+        left -= ran;
+        if ran == to_frame {
             monitor.frame(world, context);
         }
+        if ran < chunk || (left > 0 && stop.load(Ordering::Relaxed)) {
+            return Ok(false);
+        }
     }
-    Ok(())
+    Ok(true)
 }

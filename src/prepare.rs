@@ -1,6 +1,8 @@
 //! Preparation: isotropic compression of a loose random packing by its walls, without friction
 //! or cohesion, until it is relaxed (the paper's §2.3).
 
+use std::sync::atomic::AtomicBool;
+
 use crate::diagnostics::Diagnosis;
 use crate::monitor::{self, Context, Level, Monitor, Phase};
 use crate::walls::{WallControl, WallLength};
@@ -40,6 +42,8 @@ pub struct Relaxed {
     pub converged: bool,
     /// Kinetic / elastic energy at the end.
     pub kinetic_ratio: f64,
+    /// True when the stop flag ended it before it relaxed (the walls are fixed where they are).
+    pub interrupted: bool,
 }
 
 /// Compresses a box whose walls are `left, right, bottom, top` (indices 0..4 in that order):
@@ -50,6 +54,7 @@ pub fn compress_box(
     world: &mut World,
     c: &Compression,
     watch: &mut dyn Monitor,
+    stop: &AtomicBool,
 ) -> Result<Relaxed, Diagnosis> {
     let context = Context {
         phase: Phase::Preparation,
@@ -66,7 +71,9 @@ pub fn compress_box(
         world.set_wall_control(3, fast);
         let check = (c.check_every / 10).max(1);
         while area / crate::measure::box_area(world) < c.switch_fraction && steps < c.max_steps {
-            monitor::run(world, check, watch, &context)?;
+            if !monitor::run(world, check, watch, &context, stop)? {
+                return Ok(fixed(world, steps, f64::NAN, false, true));
+            }
             steps += check;
         }
         world.walls[1].velocity = 0.0;
@@ -91,7 +98,9 @@ pub fn compress_box(
     world.set_wall_control(3, stress(WallLength::Between(0, 1)));
     let mut ratio;
     let converged = loop {
-        monitor::run(world, c.check_every, watch, &context)?;
+        if !monitor::run(world, c.check_every, watch, &context, stop)? {
+            return Ok(fixed(world, steps, f64::NAN, false, true));
+        }
         steps += c.check_every;
         let e = world.energies();
         ratio = (e.kinetic + e.rotational) / e.elastic.max(f64::MIN_POSITIVE);
@@ -108,13 +117,19 @@ pub fn compress_box(
             break false;
         }
     };
+    Ok(fixed(world, steps, ratio, converged, false))
+}
+
+/// Fixes every wall where it is and says how the compression ended.
+fn fixed(world: &mut World, steps: u64, ratio: f64, converged: bool, interrupted: bool) -> Relaxed {
     for k in 0..world.walls.len() {
         world.set_wall_control(k, WallControl::Fixed);
         world.walls[k].velocity = 0.0;
     }
-    Ok(Relaxed {
+    Relaxed {
         steps,
         converged,
         kinetic_ratio: ratio,
-    })
+        interrupted,
+    }
 }

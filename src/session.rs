@@ -8,6 +8,7 @@
 //! No window is needed: the tests drive a session directly.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -119,14 +120,22 @@ pub struct Session {
     pub paused: bool,
     steps_requested: u64,
     finished: bool,
+    /// Set by Ctrl-C (or SIGTERM): the steps under way end at the next step boundary.
+    stop: Arc<AtomicBool>,
 }
 
 impl Session {
     /// A session on `scenario`: for a biaxial scenario the prepared packing (cached in `cache`,
     /// made and shown to `watch` when missing) and the start of its loading.
-    pub fn new(scenario: Scenario, cache: &Path, watch: &mut dyn Monitor) -> anyhow::Result<Self> {
+    /// A set `stop` ends the preparation (an error) or the steps under way early.
+    pub fn new(
+        scenario: Scenario,
+        cache: &Path,
+        watch: &mut dyn Monitor,
+        stop: Arc<AtomicBool>,
+    ) -> anyhow::Result<Self> {
         let (world, loading) = if scenario.spec.biaxial.is_some() {
-            let prepared = biaxial::prepared_watched(&scenario, cache, watch)?;
+            let prepared = biaxial::prepared_watched(&scenario, cache, watch, &stop)?;
             let (w, l) = biaxial::start_loading(prepared, &scenario);
             (w, Some(l))
         } else {
@@ -140,6 +149,7 @@ impl Session {
             paused: false,
             steps_requested: 0,
             finished: false,
+            stop,
         };
         s.announce(watch);
         Ok(s)
@@ -279,8 +289,8 @@ impl Session {
                     self.announce(watch);
                     return Ok(());
                 };
-                let prepared =
-                    biaxial::prepared(&self.scenario, &self.cache).map_err(|e| format!("{e:#}"))?;
+                let prepared = biaxial::prepared(&self.scenario, &self.cache, &self.stop)
+                    .map_err(|e| format!("{e:#}"))?;
                 // The loading restarts with the parameters as they are now.
                 let mut scenario = self.scenario.clone();
                 scenario.law = self.world.law;
@@ -391,12 +401,13 @@ impl Session {
             return Ok(0);
         }
         let context = self.context();
-        monitor::run(&mut self.world, n, watch, &context)?;
+        let before = self.world.step;
+        monitor::run(&mut self.world, n, watch, &context, &self.stop)?;
         if self.paused {
             // A single step shows its result at once.
             watch.frame(&self.world, &context);
         }
-        Ok(n)
+        Ok(self.world.step - before)
     }
 
     /// The session's thread body: applies commands, steps, publishes the status, until `Quit`

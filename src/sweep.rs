@@ -238,7 +238,7 @@ pub fn run(
     keys.sort();
     keys.dedup_by(|a, b| a.0 == b.0);
     keys.par_iter()
-        .try_for_each(|&(_, k)| biaxial::prepared(&sweep.scenarios[k], &cache).map(|_| ()))?;
+        .try_for_each(|&(_, k)| biaxial::prepared(&sweep.scenarios[k], &cache, stop).map(|_| ()))?;
     // 2. Loadings, in parallel.
     let results: Vec<anyhow::Result<(usize, biaxial::End)>> = pending
         .par_iter()
@@ -261,10 +261,15 @@ pub fn run(
         let (k, end) = r?;
         match end {
             biaxial::End::Done(_) => ran.push(names[k].to_string()),
-            biaxial::End::Interrupted => anyhow::bail!(
-                "interrupted during run \"{}\"; run the same command again to finish the sweep",
-                names[k]
-            ),
+            // Exit 130: the runs done are kept, the same command finishes the sweep.
+            biaxial::End::Interrupted => {
+                return Err(
+                    anyhow::Error::new(crate::monitor::Interrupted).context(format!(
+                    "interrupted during run \"{}\"; run the same command again to finish the sweep",
+                    names[k]
+                )),
+                )
+            }
             biaxial::End::BlewUp(d) => anyhow::bail!("run \"{}\" blew up: {d}", names[k]),
         }
     }

@@ -1,5 +1,7 @@
 //! The simulation state and its time step.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use glam::DVec2;
 use rayon::prelude::*;
 
@@ -391,6 +393,14 @@ impl World {
     /// run as one sweep, block by block ([`crate::block_pass`]; counted in
     /// [`World::swept_steps`]).
     pub fn run(&mut self, steps: u64) -> Result<(), Diagnosis> {
+        self.run_until(steps, &crate::monitor::NEVER).map(|_| ())
+    }
+
+    /// [`World::run`], ending early at the first step boundary after `stop` is set: returns the
+    /// steps taken. The state at the stop is the state after that many single steps, bit for
+    /// bit (the step before a stop applies its own second half kick), so a stop costs a run at
+    /// most one step's time however long the run was meant to be.
+    pub fn run_until(&mut self, steps: u64, stop: &AtomicBool) -> Result<u64, Diagnosis> {
         // On several threads the sweeps' other workers are helpers that stay awake between
         // steps ([`crate::team`]): one per thread beyond this one, at most one per block (as
         // many workers as the sweep uses); a run of a few steps is left to rayon.
@@ -401,9 +411,13 @@ impl World {
         };
         crate::team::with_team(helpers, || {
             for k in 0..steps {
-                self.advance(k > 0, k + 1 < steps)?;
+                let last = k + 1 == steps || stop.load(Ordering::Relaxed);
+                self.advance(k > 0, !last)?;
+                if last {
+                    return Ok(k + 1);
+                }
             }
-            Ok(())
+            Ok(0)
         })
     }
 

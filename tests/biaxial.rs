@@ -25,7 +25,7 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn contact_stress_equals_wall_stress_in_a_relaxed_packing() {
     let s = Scenario::load(data("small-biaxial.toml")).unwrap();
-    let w = biaxial::prepared(&s, &scratch("relaxed")).unwrap();
+    let w = biaxial::prepared(&s, &scratch("relaxed"), &dem::monitor::NEVER).unwrap();
     let b = measure_box(&w);
     // Relaxed to KE < 1e-2 E_el: the dynamic remainder is a fraction of a percent.
     assert!(
@@ -57,7 +57,7 @@ fn the_virial_of_a_packing_at_rest_under_gravity_equals_weight_times_height_of_t
     // Settle the prepared packing under gravity with the lid lifted off: V·σzz = W·z_cm
     // (the floor at z = 0 carries the weight; contact-model.md §5.2).
     let s = Scenario::load(data("small-biaxial.toml")).unwrap();
-    let mut w = biaxial::prepared(&s, &scratch("virial")).unwrap();
+    let mut w = biaxial::prepared(&s, &scratch("virial"), &dem::monitor::NEVER).unwrap();
     let g = 9.81 * 50.0; // a strong gravity settles it quickly
     w.settings.gravity = DVec2::new(0.0, -g);
     w.walls[3].offset -= 0.02; // lift the lid, and keep it there

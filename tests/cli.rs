@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+use crate::support::dem;
+
 const GOOD: &str = r#"
 title = "two disks"
 
@@ -40,10 +42,6 @@ name = "floor"
 point = [0.0, -1.5e-3]
 normal = [0.0, 1.0]
 "#;
-
-fn dem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dem"))
-}
 
 /// `dem run SCENARIO --out OUT`.
 fn dem_run(scenario: &std::path::Path, out: &std::path::Path) -> Command {
@@ -324,7 +322,7 @@ fn the_packing_written_for_lammps_is_the_packing_the_bench_steps() {
     // every disk of the world `dem bench` times (tiled above 4000 disks), every value exact.
     let n = 12_000;
     let path = scratch("packing").join("packing.csv");
-    dem::bench::write_packing(n, &path).unwrap();
+    dem::bench::write_packing(n, &path, &dem::monitor::NEVER).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines();
     let parse = |l: &str| -> Vec<f64> { l.split(',').map(|v| v.parse().unwrap()).collect() };
@@ -389,7 +387,8 @@ fn a_bench_of_no_disks_is_refused_and_a_few_disks_are_timed() {
         "{err}"
     );
     for n in [8, 33] {
-        let (p, size) = dem::bench::jammed_packing(n, 1).expect("a few disks pack");
+        let (p, size) =
+            dem::bench::jammed_packing(n, 1, &dem::monitor::NEVER).expect("a few disks pack");
         assert_eq!(p.len(), n);
         // Pressed against the walls at 100 N/m a disk overlaps them by about 4 µm (0.2 N on
         // k1 = 5e4 N/m), under 1 % of the smallest radius: 5 % of its radius is room enough.

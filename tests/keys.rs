@@ -158,7 +158,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// The prepared packing as a restart file's text (every number in its exact form).
 fn prepared_state(s: &Scenario, dir: &Path) -> String {
-    let w = biaxial::prepared(s, dir).unwrap();
+    let w = biaxial::prepared(s, dir, &dem::monitor::NEVER).unwrap();
     let path = dir.join("state.json");
     dem::restart::save(&w, &path).unwrap();
     std::fs::read_to_string(path).unwrap()

@@ -9,6 +9,7 @@ mod cli;
 mod collisions;
 mod determinism;
 mod energy;
+mod faults;
 mod fields;
 mod friction;
 mod keys;

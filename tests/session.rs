@@ -53,7 +53,7 @@ fn scratch(name: &str) -> PathBuf {
 
 fn session(file: &str, cache: &std::path::Path, log: &mut Log) -> Session {
     let s = Scenario::load(format!("tests/data/{file}")).unwrap();
-    Session::new(s, cache, log).unwrap()
+    Session::new(s, cache, log, Default::default()).unwrap()
 }
 
 #[test]

@@ -6,7 +6,7 @@ use dem::study::{accuracy, stability};
 #[test]
 fn the_measured_stability_limit_of_a_contact_oscillation_matches_the_bound() {
     for zeta in [0.0, 0.1, 0.5] {
-        let limit = stability::measured_limit(1e5, zeta);
+        let limit = stability::measured_limit(1e5, zeta, &dem::monitor::NEVER).unwrap();
         assert!(
             (limit - 1.0).abs() < 0.05,
             "ζ = {zeta}: unstable above {limit:.4} of the bound"
@@ -41,7 +41,11 @@ fn undamped_collisions_converge_at_second_order_and_damped_ones_at_first() {
 #[test]
 fn every_scene_of_the_stability_suite_gives_its_expected_outcome() {
     for (file, expected) in stability::SUITE {
-        let r = stability::run_scene(&std::path::Path::new("scenarios/stability").join(file));
+        let r = stability::run_scene(
+            &std::path::Path::new("scenarios/stability").join(file),
+            &dem::monitor::NEVER,
+        )
+        .unwrap();
         assert_eq!(r.outcome.kind(), expected, "{file}: {:?}", r.outcome);
         match &r.outcome {
             stability::Outcome::Refused(m) => {
@@ -54,9 +58,11 @@ fn every_scene_of_the_stability_suite_gives_its_expected_outcome() {
         }
     }
     // No damping for 10⁶ steps: the energy drifts by less than 0.1 %.
-    let gas = stability::run_scene(std::path::Path::new(
-        "scenarios/stability/undamped-1e6.toml",
-    ));
+    let gas = stability::run_scene(
+        std::path::Path::new("scenarios/stability/undamped-1e6.toml"),
+        &dem::monitor::NEVER,
+    )
+    .unwrap();
     assert_eq!(gas.steps, 1_000_000);
     assert!(
         gas.energy_change.abs() < 1e-3,
@@ -64,8 +70,10 @@ fn every_scene_of_the_stability_suite_gives_its_expected_outcome() {
         gas.energy_change
     );
     // The dense packing at 0.9 of the pair bound was warned about before it blew up.
-    let dense = stability::run_scene(std::path::Path::new(
-        "scenarios/stability/dense-dt-0.9.toml",
-    ));
+    let dense = stability::run_scene(
+        std::path::Path::new("scenarios/stability/dense-dt-0.9.toml"),
+        &dem::monitor::NEVER,
+    )
+    .unwrap();
     assert!(dense.warning.is_some() && dense.multi_contact_margin < 1.0);
 }

@@ -70,6 +70,11 @@ pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
     w
 }
 
+/// The `dem` program the tests run.
+pub fn dem() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dem"))
+}
+
 /// Sends Ctrl-C (SIGINT) to a child process.
 pub fn interrupt(child: &std::process::Child) {
     let status = std::process::Command::new("kill")

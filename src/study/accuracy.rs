@@ -12,9 +12,12 @@
 //! Contact start and end are located by linear interpolation of the overlap between steps, so
 //! the detection itself does not limit the order to one.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use glam::DVec2;
+
+use crate::monitor::Interrupted;
 
 use crate::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
@@ -285,14 +288,30 @@ fn curve(name: String, exact: f64, points: Vec<Point>) -> Curve {
     }
 }
 
-/// Every analytic curve of the study.
-pub fn analytic(resolutions: &[f64]) -> Vec<Curve> {
-    let mut out = Vec::new();
-    out.extend(linear_collision(0.0, resolutions));
-    out.extend(linear_collision(0.1, resolutions));
-    out.extend(luding_collision(resolutions));
-    out.push(slide_to_roll(resolutions));
-    out
+/// Every analytic curve of the study, one resolution at a time (a set `stop` ends it early
+/// between two resolutions: each is one short run per curve).
+pub fn analytic(resolutions: &[f64], stop: &AtomicBool) -> Result<Vec<Curve>, Interrupted> {
+    let mut out: Vec<Curve> = Vec::new();
+    for &n in resolutions {
+        if stop.load(Ordering::Relaxed) {
+            return Err(Interrupted);
+        }
+        let mut curves = linear_collision(0.0, &[n]).to_vec();
+        curves.extend(linear_collision(0.1, &[n]));
+        curves.extend(luding_collision(&[n]));
+        curves.push(slide_to_roll(&[n]));
+        match out.is_empty() {
+            true => out = curves,
+            false => out
+                .iter_mut()
+                .zip(curves)
+                .for_each(|(c, m)| c.points.extend(m.points)),
+        }
+    }
+    for c in &mut out {
+        c.order = observed_order(&c.points);
+    }
+    Ok(out)
 }
 
 /// One biaxial run of the study: its setting, measured values and run time.
@@ -320,11 +339,11 @@ pub fn biaxial_cases(
     base: &crate::scenario::Scenario,
     cases: &[(f64, f64)],
     work: &std::path::Path,
+    stop: &AtomicBool,
 ) -> anyhow::Result<Vec<BiaxialPoint>> {
     use crate::biaxial;
     let cache = work.join("preparations");
-    let prepared = biaxial::prepared(base, &cache)?;
-    let stop = std::sync::atomic::AtomicBool::new(false);
+    let prepared = biaxial::prepared(base, &cache, stop)?;
     let mut out = Vec::new();
     for (k, &(dt, period)) in cases.iter().enumerate() {
         let text = base
@@ -349,12 +368,12 @@ pub fn biaxial_cases(
         crate::restart::save(&w, &cache.join(format!("prep-{key}.json")))?;
         let dir = work.join(format!("case-{k}"));
         let start = Instant::now();
-        let end = biaxial::run(&case, &dir, &cache, None, &stop, false)?;
+        let end = biaxial::run(&case, &dir, &cache, None, stop, false)?;
         let run_time = start.elapsed().as_secs_f64();
         let s = match end {
             biaxial::End::Done(s) => s,
             biaxial::End::BlewUp(d) => anyhow::bail!("study case dt = {dt:e}, T = {period}: {d}"),
-            biaxial::End::Interrupted => anyhow::bail!("interrupted"),
+            biaxial::End::Interrupted => return Err(Interrupted.into()),
         };
         out.push(BiaxialPoint {
             dt,

@@ -6,13 +6,15 @@ pub mod stability;
 
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// `dem study accuracy`: the analytic work-precision curves → OUT/accuracy.md, accuracy.json,
 /// accuracy.png (error against steps per contact) and work_precision.png (error against run
 /// time). Returns the markdown table.
-pub fn run_accuracy(out: &Path) -> anyhow::Result<String> {
+/// A set `stop` ends it early with the error [`crate::monitor::Interrupted`].
+pub fn run_accuracy(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     crate::output::create_out(out)?;
-    let curves = accuracy::analytic(&accuracy::RESOLUTIONS);
+    let curves = accuracy::analytic(&accuracy::RESOLUTIONS, stop)?;
     let mut md = String::new();
     writeln!(md, "| quantity | exact | observed order | error at 10 / 40 / 160 / 640 steps per contact | run time at 40 / 640 |")?;
     writeln!(md, "|---|---|---|---|---|")?;
@@ -60,7 +62,7 @@ pub fn run_accuracy(out: &Path) -> anyhow::Result<String> {
         &by(|p| p.run_time),
     )?;
     md.push('\n');
-    md.push_str(&biaxial_study(out)?);
+    md.push_str(&biaxial_study(out, stop)?);
     std::fs::write(out.join("accuracy.md"), &md)?;
     Ok(md)
 }
@@ -73,7 +75,7 @@ pub const STUDY_BIAXIAL: &str = "scenarios/study-biaxial.toml";
 
 /// Peak stress, friction angle and critical-state stress against Δt and T, relative to fine
 /// reference runs → OUT/biaxial.json, biaxial_dt.png, biaxial_period.png; the markdown table.
-fn biaxial_study(out: &Path) -> anyhow::Result<String> {
+fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     let base =
         crate::scenario::Scenario::load(STUDY_BIAXIAL).map_err(|e| anyhow::anyhow!("{e}"))?;
     let b = base.spec.biaxial.as_ref().expect("a biaxial scenario");
@@ -82,12 +84,17 @@ fn biaxial_study(out: &Path) -> anyhow::Result<String> {
     // Δt (reference 8 T).
     let dts = [0.5 * dt0, dt0, 2.0 * dt0, 4.0 * dt0, 8.0 * dt0, 16.0 * dt0];
     let periods = [8.0 * t0, 4.0 * t0, 2.0 * t0, t0, 0.5 * t0, 0.25 * t0];
-    let by_dt =
-        accuracy::biaxial_cases(&base, &dts.map(|d| (d, 4.0 * t0)), &out.join("biaxial-dt"))?;
+    let by_dt = accuracy::biaxial_cases(
+        &base,
+        &dts.map(|d| (d, 4.0 * t0)),
+        &out.join("biaxial-dt"),
+        stop,
+    )?;
     let by_t = accuracy::biaxial_cases(
         &base,
         &periods.map(|t| (dt0, t)),
         &out.join("biaxial-period"),
+        stop,
     )?;
     std::fs::write(
         out.join("biaxial.json"),
@@ -145,7 +152,8 @@ fn biaxial_study(out: &Path) -> anyhow::Result<String> {
 
 /// `dem study stability`: the measured limit of the pressed-disk oscillation for ζ = 0, 0.1,
 /// 0.5 against the bound → OUT/stability.md. Returns the table.
-pub fn run_stability(out: &Path) -> anyhow::Result<String> {
+/// A set `stop` ends it early with the error [`crate::monitor::Interrupted`].
+pub fn run_stability(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     crate::output::create_out(out)?;
     let mut md = String::new();
     writeln!(
@@ -154,7 +162,7 @@ pub fn run_stability(out: &Path) -> anyhow::Result<String> {
     )?;
     writeln!(md, "|---|---|---|")?;
     for zeta in [0.0, 0.1, 0.3, 0.5, 1.0] {
-        let limit = stability::measured_limit(1e5, zeta);
+        let limit = stability::measured_limit(1e5, zeta, stop)?;
         writeln!(
             md,
             "| {zeta} | {:.4} | {limit:.4} |",
@@ -166,7 +174,7 @@ pub fn run_stability(out: &Path) -> anyhow::Result<String> {
     writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
     let mut results = Vec::new();
     for (file, expected) in stability::SUITE {
-        let r = stability::run_scene(&Path::new(STABILITY_SCENES).join(file));
+        let r = stability::run_scene(&Path::new(STABILITY_SCENES).join(file), stop)?;
         let detail = match &r.outcome {
             stability::Outcome::Stable => String::new(),
             stability::Outcome::Refused(m) | stability::Outcome::Stopped(m) => {

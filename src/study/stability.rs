@@ -1,7 +1,11 @@
 //! Stability: the measured limit of a contact oscillation against the bound of
 //! contact-model.md §4.7, ω0 Δt < 2(√(1 + ζ²) − ζ).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use glam::DVec2;
+
+use crate::monitor::Interrupted;
 
 use crate::contact::{ContactLaw, LinearNormal, NormalModel};
 use crate::particles::Particles;
@@ -55,14 +59,17 @@ pub fn grows(k: f64, zeta: f64, dt_over_bound: f64) -> bool {
 }
 
 /// The measured stability limit Δt_max / bound of the pressed-disk oscillation, by bisection
-/// to 0.1 %.
-pub fn measured_limit(k: f64, zeta: f64) -> f64 {
+/// to 0.1 % (a set `stop` ends it early).
+pub fn measured_limit(k: f64, zeta: f64, stop: &AtomicBool) -> Result<f64, Interrupted> {
     let (mut lo, mut hi) = (0.5, 1.5);
     assert!(
         !grows(k, zeta, lo) && grows(k, zeta, hi),
         "the limit lies in [0.5, 1.5] of the bound"
     );
     while hi - lo > 1e-3 {
+        if stop.load(Ordering::Relaxed) {
+            return Err(Interrupted);
+        }
         let mid = 0.5 * (lo + hi);
         if grows(k, zeta, mid) {
             hi = mid;
@@ -70,7 +77,7 @@ pub fn measured_limit(k: f64, zeta: f64) -> f64 {
             lo = mid;
         }
     }
-    0.5 * (lo + hi)
+    Ok(0.5 * (lo + hi))
 }
 
 /// How a scene of the stability suite ended.
@@ -139,8 +146,9 @@ pub const SUITE: [(&str, &str); 13] = [
 ];
 
 /// Runs one scene: checked as `dem check` does, then stepped with the run-time checks of
-/// `dem run` (energy growth beyond 5 %, overlaps beyond `max_overlap`).
-pub fn run_scene(path: &std::path::Path) -> SceneResult {
+/// `dem run` (energy growth beyond 5 %, overlaps beyond `max_overlap`); a set `stop` ends it
+/// early.
+pub fn run_scene(path: &std::path::Path, stop: &AtomicBool) -> Result<SceneResult, Interrupted> {
     let file = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -148,7 +156,7 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
     let s = match crate::scenario::Scenario::load(path) {
         Ok(s) => s,
         Err(e) => {
-            return SceneResult {
+            return Ok(SceneResult {
                 file,
                 title: String::new(),
                 outcome: Outcome::Refused(e.to_string()),
@@ -158,7 +166,7 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
                 max_coordination: 0,
                 multi_contact_margin: f64::INFINITY,
                 warning: None,
-            }
+            })
         }
     };
     let mut w = s.world();
@@ -184,13 +192,18 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
         if w.step >= s.steps {
             break;
         }
-        if let Err(d) = w.run(s.output_every.min(s.steps - w.step)) {
-            outcome = Outcome::Stopped(d.to_string());
-            break;
+        let chunk = s.output_every.min(s.steps - w.step);
+        match w.run_until(chunk, stop) {
+            Ok(ran) if ran < chunk => return Err(Interrupted),
+            Ok(_) => {}
+            Err(d) => {
+                outcome = Outcome::Stopped(d.to_string());
+                break;
+            }
         }
     }
     let e1 = w.energies().total();
-    SceneResult {
+    Ok(SceneResult {
         file,
         title: s.spec.title.clone(),
         outcome,
@@ -204,5 +217,5 @@ pub fn run_scene(path: &std::path::Path) -> SceneResult {
         max_coordination: zmax,
         multi_contact_margin: s.dt_critical / (zmax.max(1) as f64).sqrt() / s.dt,
         warning,
-    }
+    })
 }

@@ -82,9 +82,10 @@ pub fn view(source: Source, screenshot: Option<Screenshot>) -> anyhow::Result<bo
                 ..Status::default()
             }));
             let shared = status.clone();
+            let stop = interrupted.clone();
             let thread = std::thread::Builder::new()
                 .name("dem-simulation".into())
-                .spawn(move || simulate(*scenario, cache, recorder, cmd_rx, shared))
+                .spawn(move || simulate(*scenario, cache, recorder, cmd_rx, shared, stop))
                 .context("cannot start the simulation thread")?;
             let controls = panel::Controls::new(display, cadence);
             (
@@ -147,9 +148,10 @@ fn simulate(
     mut recorder: Recorder,
     commands: mpsc::Receiver<Command>,
     status: Arc<Mutex<Status>>,
+    stop: Arc<std::sync::atomic::AtomicBool>,
 ) {
     use crate::monitor::Level;
-    let session = match Session::new(scenario, &cache, &mut recorder) {
+    let session = match Session::new(scenario, &cache, &mut recorder, stop) {
         Ok(s) => s,
         Err(e) => {
             recorder.note(Level::Error, &format!("{e:#}"));
