@@ -43,6 +43,47 @@ pub struct Loading {
     pub blew_up_at: Option<u64>,
 }
 
+impl Loading {
+    /// The loading state saved with a restart file, checked against its world and the scenario
+    /// resuming it: every refusal is bad input (exit 2) naming the file and the fix.
+    fn from_restart(
+        path: &Path,
+        extra: Option<serde_json::Value>,
+        w: &World,
+        s: &Scenario,
+    ) -> anyhow::Result<Loading> {
+        use crate::scenario::BadInput;
+        let bad = |what: String| -> anyhow::Error { BadInput(what).into() };
+        let loading: Loading = extra
+            .and_then(|v| serde_json::from_value(v).ok())
+            .ok_or_else(|| bad(format!("{} holds no biaxial loading state\n  fix: resume with the restart.json of a biaxial run", path.display())))?;
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        if !(positive(loading.x0) && positive(loading.z0))
+            || loading.step0 > w.step
+            || !(loading.t0 <= w.time)
+            || w.walls.len() != 4
+        {
+            return Err(bad(format!(
+                "{}: field `experiment`: the loading's reference box ({} × {} m from step {}) does not fit its world (step {}, {} walls)\n  fix: the file is damaged or was edited: resume from an unedited restart.json, or run the scenario again",
+                path.display(), loading.x0, loading.z0, loading.step0, w.step, w.walls.len()
+            )));
+        }
+        if let Some(step) = loading.blew_up_at {
+            return Err(bad(format!(
+                "{}: the run that wrote it blew up at step {step}; resumed, it would start from the failed state\n  fix: mend what its diagnosis names (e.g. a smaller dt) and run again without --resume",
+                path.display()
+            )));
+        }
+        if !(loading.scenario_key.is_empty() || loading.scenario_key == loading_key(s)) {
+            return Err(bad(format!(
+                "{}: written by another scenario (or by this one before its particles, law, loading, time step or output interval changed)\n  fix: resume with the scenario that wrote it (only its duration may grow), or run this one without --resume",
+                path.display()
+            )));
+        }
+        Ok(loading)
+    }
+}
+
 /// How a biaxial run ended.
 #[derive(Debug)]
 pub enum End {
@@ -340,20 +381,8 @@ pub fn run_watched(
     let (mut w, mut loading, mut series) = match resume {
         Some(path) => {
             let (w, extra) = restart::load_with(path)?;
-            let loading: Loading = serde_json::from_value(extra.with_context(|| {
-                format!("{} holds no biaxial loading state: resume with the restart.json of a biaxial run", path.display())
-            })?)?;
-            if let Some(step) = loading.blew_up_at {
-                anyhow::bail!(
-                    "{}: the run that wrote it blew up at step {step}; resumed, it would start from the failed state\n  fix: mend what its diagnosis names (e.g. a smaller dt) and run again without --resume",
-                    path.display()
-                );
-            }
-            anyhow::ensure!(
-                loading.scenario_key.is_empty() || loading.scenario_key == loading_key(s),
-                "{}: written by another scenario (or by this one before its particles, law, loading, time step or output interval changed)\n  fix: resume with the scenario that wrote it (only its duration may grow), or run this one without --resume",
-                path.display()
-            );
+            let loading = Loading::from_restart(path, extra, &w, s)?;
+            belongs_together(s, out, &w, &loading)?;
             let series = std::fs::OpenOptions::new()
                 .append(true)
                 .open(&series_path)
@@ -367,8 +396,10 @@ pub fn run_watched(
         }
         None => {
             let (w, loading) = start_loading(prepared_watched(s, cache, watch, stop)?, s);
-            let mut series = std::io::BufWriter::new(std::fs::File::create(&series_path)?);
-            writeln!(series, "{HEADER}")?;
+            let mut series = std::io::BufWriter::new(
+                std::fs::File::create(&series_path).with_context(|| cannot_write(&series_path))?,
+            );
+            writeln!(series, "{HEADER}").with_context(|| cannot_write(&series_path))?;
             (w, loading, series)
         }
     };
@@ -434,8 +465,9 @@ pub fn run_watched(
                 "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
                 w.step, r.time, r.strain_zz, r.strain_xx, r.strain_v, r.sigma_xx_wall, r.sigma_zz_wall, r.sigma_xx, r.sigma_zz, r.sigma_xz,
                 s1, s2, b.kinetic_stress.xx, b.kinetic_stress.zz, b.area_fraction, b.coordination, e.kinetic, e.rotational, e.elastic, b.width, b.height
-            )?;
-            series.flush()?;
+            )
+            .and_then(|_| series.flush())
+            .with_context(|| cannot_write(&series_path))?;
             loading.rows.push(r);
         }
         if done >= total {
@@ -471,18 +503,72 @@ pub fn run_watched(
         Some(serde_json::to_value(&loading)?),
         &out.join("restart.json"),
     )?;
-    crate::output::write_final(&out.join("final.csv"), &w)?;
+    let final_path = out.join("final.csv");
+    crate::output::write_final(&final_path, &w).with_context(|| cannot_write(&final_path))?;
     Ok(match end {
         End::Done(_) => {
             let summary = summary(s, &loading);
-            std::fs::write(
-                out.join("summary.json"),
-                serde_json::to_string_pretty(&summary)?,
-            )?;
+            let path = out.join("summary.json");
+            std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+                .with_context(|| cannot_write(&path))?;
             End::Done(Box::new(summary))
         }
         other => other,
     })
+}
+
+/// Refuses to resume from a restart that the folder's `series.csv` and `summary.json` do not
+/// belong with: the series must hold exactly the restart's rows, its last row at the restart's
+/// step, and a summary (of a finished run whose duration grows) must be the restart's rows'.
+/// (A new run into the folder of an older one, killed, had left the older restart beside the
+/// new series, and a resume had jumped back 100 000 steps.)
+fn belongs_together(s: &Scenario, out: &Path, w: &World, l: &Loading) -> anyhow::Result<()> {
+    use crate::scenario::BadInput;
+    let series_path = out.join("series.csv");
+    let text = std::fs::read_to_string(&series_path).map_err(|e| {
+        BadInput(format!(
+            "cannot read {}: {e}\n  fix: give --out the folder of the run being resumed (the one holding its series.csv and restart.json)",
+            series_path.display()
+        ))
+    })?;
+    let rows: Vec<&str> = text.lines().skip(1).filter(|r| !r.is_empty()).collect();
+    let last_step = rows
+        .last()
+        .and_then(|r| r.split(',').next())
+        .and_then(|v| v.parse::<u64>().ok());
+    if rows.len() != l.rows.len() || last_step != Some(w.step) {
+        return Err(BadInput(format!(
+            "{} and its restart.json are not of the same run: the series has {} rows ending at step {}, the restart {} rows at step {}\n  fix: resume only the run that wrote both (run again with --overwrite to start afresh)",
+            series_path.display(),
+            rows.len(),
+            last_step.map_or("–".into(), |s| s.to_string()),
+            l.rows.len(),
+            w.step
+        ))
+        .into());
+    }
+    let summary_path = out.join("summary.json");
+    if let Ok(text) = std::fs::read_to_string(&summary_path) {
+        // As JSON values: a NaN (a slope that could not be fitted) is `null` in both.
+        let same = serde_json::from_str::<serde_json::Value>(&text)
+            .is_ok_and(|f| serde_json::to_value(summary(s, l)).is_ok_and(|mine| f == mine));
+        if !same {
+            return Err(BadInput(format!(
+                "{} is not the summary of the restart's rows (another run's, or damaged)\n  fix: resume only the run that wrote both (run again with --overwrite to start afresh)",
+                summary_path.display()
+            ))
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// The message of an output that could not be written (a full disk, most often).
+fn cannot_write(path: &Path) -> String {
+    format!(
+        "cannot write {}\n  fix: free space on its disk (or give --out a folder on another one); what was written before is complete",
+        path.display()
+    )
 }
 
 /// The summary of a finished loading.

@@ -60,6 +60,10 @@ pub enum Command {
         /// Biaxial scenarios: folder of cached preparations (default: OUT/../preparations).
         #[arg(long)]
         prep_cache: Option<PathBuf>,
+        /// Start afresh in an output folder that holds an earlier run's files (they are
+        /// removed first); without it such a folder is refused.
+        #[arg(long, conflicts_with = "resume")]
+        overwrite: bool,
         /// Rerun recording (optional; the CSV outputs are written either way).
         #[command(flatten)]
         record: RecordArgs,
@@ -308,6 +312,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             threads,
             resume,
             prep_cache,
+            overwrite,
             record,
         } => {
             let scenario = match Scenario::load(&scenario) {
@@ -327,9 +332,21 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 refuse!("--resume and --prep-cache apply to [biaxial] scenarios only\n  fix: drop them, or run a scenario with a [biaxial] table");
             }
             let pool = thread_pool(threads)?;
+            // Every output path is checked before anything runs: the folder (one run at a time,
+            // no earlier run's files unless resumed or overwritten), the preparation cache, the
+            // recording (in `recorder::start`).
+            let start = match (resume.is_some(), overwrite) {
+                (true, _) => output::Start::Resume,
+                (false, true) => output::Start::Overwrite,
+                (false, false) => output::Start::Fresh,
+            };
+            let _claim = output::claim(&out, start)?;
+            let cache = prep_cache.unwrap_or_else(|| biaxial::default_cache(&out));
+            if scenario.spec.biaxial.is_some() {
+                output::check_writable_dir(&cache, "--prep-cache")?;
+            }
             let mut recorder = recorder::start(&record, &scenario)?;
             let code = if scenario.spec.biaxial.is_some() {
-                let cache = prep_cache.unwrap_or_else(|| biaxial::default_cache(&out));
                 pool.install(|| {
                     run_biaxial(&scenario, &out, &cache, resume.as_deref(), recorder.watch())
                 })
@@ -485,6 +502,8 @@ fn default_command() -> Command {
         threads: None,
         resume: None,
         prep_cache: None,
+        // The main job is run again and again: each run replaces the last one's files.
+        overwrite: true,
         record: RecordArgs {
             save: cfg!(feature = "recording").then_some(rrd),
             ..RecordArgs::default()
@@ -497,7 +516,7 @@ pub const DEFAULT_RECORDING: &str = "out/biaxial/biaxial.rrd";
 
 /// A sweep file has a top-level `base` key.
 fn is_sweep(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    output::read_input(path, "scenario file")
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
         .is_some_and(|t| t.contains_key("base"))

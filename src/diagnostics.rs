@@ -94,7 +94,7 @@ impl fmt::Display for Diagnosis {
                     f,
                     "particles {i} and {j} overlap by {overlap:.3e} m = {ratio:.3} of the smaller radius (limit {}); \
                      they approach at {approach_speed:.3e} m/s, and a collision at that speed alone overlaps by about {impact_overlap:.3e} m",
-                    self.overlap_limit
+                    crate::scenario::short(self.overlap_limit)
                 )?;
                 if *impact_overlap > 0.5 * overlap {
                     return impact_fix(f, self.dt);
@@ -105,7 +105,7 @@ impl fmt::Display for Diagnosis {
                     f,
                     "particle {particle} overlaps wall '{wall}' by {overlap:.3e} m = {ratio:.3} of its radius (limit {}); \
                      they approach at {approach_speed:.3e} m/s, and a collision at that speed alone overlaps by about {impact_overlap:.3e} m",
-                    self.overlap_limit
+                    crate::scenario::short(self.overlap_limit)
                 )?;
                 if *impact_overlap > 0.5 * overlap {
                     return impact_fix(f, self.dt);

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
+use crate::scenario::BadInput;
 use crate::world::World;
 
 /// Format tag written into every restart file.
@@ -40,7 +41,14 @@ pub fn save_with(
     };
     let tmp = path.with_extension("tmp");
     let text = serde_json::to_string(&file).context("cannot encode the restart state")?;
-    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    if let Err(e) = std::fs::write(&tmp, text) {
+        // (A full disk: no half-written file is left beside the last good one.)
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow::Error::new(e).context(format!(
+            "cannot write {}\n  fix: free space on its disk (or give --out a folder on another one)",
+            tmp.display()
+        )));
+    }
     std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
@@ -51,23 +59,32 @@ pub fn load(path: &Path) -> anyhow::Result<World> {
 
 /// Reads a world and the experiment state saved with it.
 pub fn load_with(path: &Path) -> anyhow::Result<(World, Option<serde_json::Value>)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read the restart file {}", path.display()))?;
-    let file: RestartFile = serde_json::from_str(&text).with_context(|| {
-        format!(
-            "{} is not a dem restart file ({FORMAT}); `dem run SCENARIO --out OUT` writes one (OUT/restart.json)",
+    // Every refusal is bad input (exit 2): the file is what the user gave.
+    let bad = |what: String| -> anyhow::Error { BadInput(what).into() };
+    let text =
+        crate::output::read_input(path, "restart file").map_err(|e| bad(format!("{e:#}")))?;
+    let file: RestartFile = serde_json::from_str(&text).map_err(|e| {
+        bad(format!(
+            "{} is not a dem restart file ({FORMAT}): {e}\n  fix: resume from the restart.json that `dem run SCENARIO --out OUT` wrote (OUT/restart.json)",
             path.display()
-        )
+        ))
     })?;
-    anyhow::ensure!(
-        file.format == FORMAT,
-        "{} has format {}, this dem reads {FORMAT}",
-        path.display(),
-        file.format
-    );
+    if file.format != FORMAT {
+        return Err(bad(format!(
+            "{} has format {}, this dem reads {FORMAT}\n  fix: resume it with the dem that wrote it, or run the scenario again",
+            path.display(),
+            file.format
+        )));
+    }
     let mut world = file.world;
+    world.particles.repair_ids();
+    world.check_consistent().map_err(|e| {
+        bad(format!(
+            "{}: field `world.{e}`: the file is damaged or was edited\n  fix: resume from an unedited restart.json, or run the scenario again",
+            path.display()
+        ))
+    })?;
     let n = world.particles.len();
     world.pairs.repair(n);
-    world.particles.repair_ids();
     Ok((world, file.experiment))
 }

@@ -76,8 +76,7 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
 }
 
 fn read(path: &Path) -> anyhow::Result<Sweep> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read the sweep file {}", path.display()))?;
+    let text = crate::output::read_input(path, "sweep file")?;
     let spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", toml_error(path, &text, &e)))?;
     anyhow::ensure!(
         !spec.runs.is_empty(),
@@ -85,8 +84,8 @@ fn read(path: &Path) -> anyhow::Result<Sweep> {
         path.display()
     );
     let base = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
-    let base_text = std::fs::read_to_string(&base)
-        .with_context(|| format!("{}: cannot read base = {}", path.display(), base.display()))?;
+    let base_text = crate::output::read_input(&base, "scenario file")
+        .with_context(|| format!("{}: field `base`", path.display()))?;
     let base_spec: ScenarioSpec = toml::from_str(&base_text)
         .map_err(|e| anyhow::anyhow!("{}", toml_error(&base, &base_text, &e)))?;
     anyhow::ensure!(
@@ -95,28 +94,42 @@ fn read(path: &Path) -> anyhow::Result<Sweep> {
         path.display(),
         base.display()
     );
+    let err = |field: &str, problem: String, fix: &str| {
+        let line =
+            crate::scenario::line_of(&text, field).map_or(String::new(), |l| format!(":{l}"));
+        anyhow::anyhow!(
+            "{}{line}: field `{field}`: {problem}\n  fix: {fix}",
+            path.display()
+        )
+    };
     let mut scenarios = Vec::new();
     for (k, run) in spec.runs.iter().enumerate() {
-        anyhow::ensure!(
-            !run.name.is_empty()
-                && run
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
-            "{}: run[{k}].name = \"{}\" must be a folder name (letters, digits, - _ .)",
-            path.display(),
-            run.name
-        );
-        anyhow::ensure!(
-            spec.runs[..k].iter().all(|o| o.name != run.name),
-            "{}: two runs are named \"{}\"",
-            path.display(),
-            run.name
-        );
+        let field = format!("run[{k}].name");
+        if let Some(problem) = bad_run_name(&run.name) {
+            return Err(err(&field, format!("name = \"{}\" {problem}", run.name), "name each run with a plain folder name: letters, digits, - _ . (e.g. \"p100\"), at most 64 characters"));
+        }
+        if spec.runs[..k].iter().any(|o| o.name == run.name) {
+            return Err(err(
+                &field,
+                format!("two runs are named \"{}\"", run.name),
+                "give each run its own name (it is the run's folder)",
+            ));
+        }
         let mut s = base_spec.clone();
         apply(&mut s, run);
-        let scenario = Scenario::from_spec(&base, &base_text, s)
-            .map_err(|e| anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()))?;
+        let scenario = Scenario::from_spec(&base, &base_text, s).map_err(|e| {
+            // A value the run sets is the run's: its line in the sweep file.
+            let key = RUN_KEYS
+                .iter()
+                .find(|(_, f)| *f == e.field)
+                .map(|(k, _)| *k);
+            match key
+                .filter(|key| crate::scenario::line_of(&text, &format!("run[{k}].{key}")).is_some())
+            {
+                Some(key) => err(&format!("run[{k}].{key}"), e.problem.clone(), &e.fix),
+                None => anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()),
+            }
+        })?;
         scenarios.push(scenario);
     }
     Ok(Sweep {
@@ -124,6 +137,47 @@ fn read(path: &Path) -> anyhow::Result<Sweep> {
         spec,
         scenarios,
     })
+}
+
+/// The files and folders a sweep writes into its `--out` beside the runs' folders.
+pub const SWEEP_OUTPUTS: [&str; 6] = [
+    "fits.json",
+    "stress_strain.png",
+    "volume_strain.png",
+    "mohr.png",
+    "cohesion.png",
+    "preparations",
+];
+
+/// A run's key in a sweep file and the scenario field it sets.
+const RUN_KEYS: [(&str, &str); 6] = [
+    ("pressure", "biaxial.pressure"),
+    ("period", "biaxial.period"),
+    ("final_strain", "biaxial.final_strain"),
+    ("mu", "contact.mu"),
+    ("kc", "contact.kc"),
+    ("seed", "particles.generate.seed"),
+];
+
+/// Why `name` cannot be a run's folder inside the sweep's `--out`, if it cannot: a run named `..`
+/// had written into the parent of `--out`, one named `fits.json` failed only after it had run.
+fn bad_run_name(name: &str) -> Option<&'static str> {
+    if name.is_empty() || name.len() > 64 {
+        return Some("must have 1 to 64 characters");
+    }
+    if !name
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    {
+        return Some("has characters other than letters, digits, - _ . (it is a folder name)");
+    }
+    if name.starts_with('.') {
+        return Some("starts with a dot (`.`, `..` and hidden folders are not run folders)");
+    }
+    if SWEEP_OUTPUTS.iter().any(|o| o.eq_ignore_ascii_case(name)) {
+        return Some("is the name of one of the sweep's own outputs");
+    }
+    None
 }
 
 fn apply(s: &mut ScenarioSpec, run: &RunSpec) {
@@ -223,13 +277,18 @@ pub fn run(
         .map(Path::to_path_buf)
         .unwrap_or_else(|| out.join("preparations"));
     // The folders first: a sweep that cannot write its results must not compute them first.
-    for dir in [out, cache.as_path()] {
-        crate::output::create_out(dir)?;
-    }
+    crate::output::create_out(out)?;
+    crate::output::check_writable_dir(&cache, "the preparation cache")?;
     let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
-    let done = |k: usize| out.join(names[k]).join("summary.json").exists();
+    let done = |k: usize| read_summary(&out.join(names[k])).is_ok();
     let members = shard_members(names.len(), shard);
     let (pending, skipped): (Vec<usize>, Vec<usize>) = members.iter().partition(|&&k| !done(k));
+    // Each pending run's folder is this call's until it ends (a shard or a second sweep that
+    // reaches for it is refused); what an interrupted run left there is replaced.
+    let _claims = pending
+        .iter()
+        .map(|&k| crate::output::claim(&out.join(names[k]), crate::output::Start::Overwrite))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     // 1. Preparations, one per distinct key, in parallel.
     let mut keys: Vec<(String, usize)> = pending
         .iter()
@@ -290,16 +349,25 @@ pub fn run(
     })
 }
 
+/// The summary of the finished run in `dir` (an error naming the file when it is missing or
+/// damaged: such a run is not done, and runs again).
+fn read_summary(dir: &Path) -> anyhow::Result<Summary> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is damaged (a run cut short while writing it?): run the sweep again to redo that run",
+            path.display()
+        )
+    })
+}
+
 /// Reads every run's summary and fits the (μ, kc) groups; writes `fits.json` and the plots.
 pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
     let mut runs = Vec::new();
     for r in &sweep.spec.runs {
-        let path = out.join(&r.name).join("summary.json");
-        let s: Summary = serde_json::from_str(
-            &std::fs::read_to_string(&path)
-                .with_context(|| format!("cannot read {}", path.display()))?,
-        )?;
-        runs.push((r.name.clone(), s));
+        runs.push((r.name.clone(), read_summary(&out.join(&r.name))?));
     }
     let mut groups: Vec<Group> = Vec::new();
     let mut keys: Vec<(f64, f64)> = runs.iter().map(|(_, s)| (s.mu, s.kc)).collect();

@@ -28,7 +28,9 @@ pub fn damping_ratio(k: f64, gamma: f64, m12: f64) -> f64 {
 pub fn critical_dt(k: f64, gamma: f64, m12: f64) -> f64 {
     let w0 = (k / m12).sqrt();
     let zeta = damping_ratio(k, gamma, m12);
-    2.0 / w0 * ((1.0 + zeta * zeta).sqrt() - zeta)
+    // (√(1+ζ²) − ζ) written as 1/(√(1+ζ²) + ζ): the difference had cancelled to 0 for a large ζ,
+    // and a refusal had suggested dt = 0.
+    2.0 / w0 / ((1.0 + zeta * zeta).sqrt() + zeta)
 }
 
 /// The tangential mode of a contact with a spring kt: slip of the contact point involves

@@ -421,6 +421,139 @@ impl World {
         })
     }
 
+    /// Checks what a world read from a file must hold before it can step: every per-particle
+    /// array of one length, ids a permutation, radii and masses positive, pair indices in range
+    /// and grouped by block, per-pair and per-wall arrays of their lists' lengths, walls named by
+    /// index that exist, settings in range. The error names the field (a crafted or damaged
+    /// restart file had panicked by indexing past an array's end).
+    pub fn check_consistent(&self) -> Result<(), String> {
+        let p = &self.particles;
+        let n = p.len();
+        let lens = [
+            ("particles.id", p.id.len()),
+            ("particles.vel", p.vel.len()),
+            ("particles.angle", p.angle.len()),
+            ("particles.omega", p.omega.len()),
+            ("particles.radius", p.radius.len()),
+            ("particles.mass", p.mass.len()),
+            ("particles.inv_mass", p.inv_mass.len()),
+            ("particles.inv_inertia", p.inv_inertia.len()),
+            ("particles.force", p.force.len()),
+            ("particles.torque", p.torque.len()),
+            ("build_pos", self.build_pos.len()),
+        ];
+        if n == 0 {
+            return Err("particles.pos: no particles".into());
+        }
+        if let Some((field, len)) = lens.iter().find(|(_, len)| *len != n) {
+            return Err(format!(
+                "{field}: {len} entries for {n} particles (particles.pos)"
+            ));
+        }
+        let mut seen = vec![false; n];
+        for &id in &p.id {
+            match seen.get_mut(id as usize) {
+                Some(s) if !*s => *s = true,
+                _ => return Err(format!("particles.id: {id} is repeated or not below {n}")),
+            }
+        }
+        for i in 0..n {
+            let positive = |v: f64| v > 0.0 && v.is_finite();
+            if !(positive(p.radius[i]) && positive(p.mass[i])) {
+                return Err(format!(
+                    "particles.radius/mass of particle {}: not positive",
+                    p.id[i]
+                ));
+            }
+            if !(positive(p.inv_mass[i]) && positive(p.inv_inertia[i])) {
+                return Err(format!(
+                    "particles.inv_mass/inv_inertia of particle {}: not positive",
+                    p.id[i]
+                ));
+            }
+        }
+        let pairs = &self.pairs;
+        let mut block = 0;
+        for (k, &[i, j]) in pairs.pairs.iter().enumerate() {
+            if i == j || i as usize >= n || j as usize >= n {
+                return Err(format!("pairs.pairs[{k}] = [{i}, {j}]: an index beyond the {n} particles, or a particle paired with itself"));
+            }
+            let b = i as usize / forces::BLOCK;
+            if b < block {
+                return Err(format!("pairs.pairs[{k}]: the pairs are not grouped by the block of their first particle"));
+            }
+            block = b;
+        }
+        // (Restart files written before the pair forces were kept have none: zero.)
+        let forces = match pairs.force.len() {
+            0 => pairs.pairs.len(),
+            len => len,
+        };
+        for (field, len) in [
+            ("pairs.history", pairs.history.len()),
+            ("pairs.force", forces),
+        ] {
+            if len != pairs.pairs.len() {
+                return Err(format!(
+                    "{field}: {len} entries for {} pairs",
+                    pairs.pairs.len()
+                ));
+            }
+        }
+        let nw = self.walls.len();
+        for (field, len) in [
+            ("path_origins", self.path_origins.len()),
+            ("build_wall_offsets", self.build_wall_offsets.len()),
+        ] {
+            if len != nw {
+                return Err(format!("{field}: {len} entries for {nw} walls"));
+            }
+        }
+        for (k, w) in self.walls.iter().enumerate() {
+            if !(w.normal.is_finite() && (w.normal.length() - 1.0).abs() < 1e-9) {
+                return Err(format!("walls[{k}].normal: not a unit vector"));
+            }
+            if let WallControl::Stress {
+                length: walls::WallLength::Between(a, b),
+                mass,
+                ..
+            } = w.control
+            {
+                if a >= nw || b >= nw || a == k || b == k {
+                    return Err(format!(
+                        "walls[{k}].control: the length between walls {a} and {b}, of {nw}"
+                    ));
+                }
+                if !(mass > 0.0) {
+                    return Err(format!(
+                        "walls[{k}].control: a stress-controlled wall of mass {mass}"
+                    ));
+                }
+            }
+            if w.history.len() != w.candidates.len() {
+                return Err(format!(
+                    "walls[{k}].history: {} entries for {} candidates",
+                    w.history.len(),
+                    w.candidates.len()
+                ));
+            }
+            if let Some(&c) = w.candidates.iter().find(|&&c| c as usize >= n) {
+                return Err(format!("walls[{k}].candidates: particle {c} of {n}"));
+            }
+        }
+        let s = &self.settings;
+        if !(s.dt > 0.0 && s.skin > 0.0 && s.max_overlap > 0.0 && s.max_overlap <= 1.0) {
+            return Err("settings: dt and skin must be positive, max_overlap in (0, 1]".into());
+        }
+        if self.clock.0 > self.step {
+            return Err(format!(
+                "clock: starts at step {} after the current step {}",
+                self.clock.0, self.step
+            ));
+        }
+        Ok(())
+    }
+
     /// Gives wall `k` a new control from now on, starting from where the wall is (a change at a
     /// step boundary; a stress-controlled wall keeps its velocity, a prescribed one follows its
     /// path from the current offset and time).

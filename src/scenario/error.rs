@@ -100,3 +100,23 @@ fn consider(best: &mut Option<(usize, usize)>, path: &str, candidate: &str, line
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct BadInput(pub String);
+
+/// A number as messages print it: at most six significant digits, with an exponent outside
+/// 1e-4 ≤ |v| < 1e6 (Rust's `{}` had printed `max_overlap = 1e-320` with 320 digits).
+pub fn short(v: f64) -> String {
+    let trim = |s: &str| match s.contains('.') {
+        true => s.trim_end_matches('0').trim_end_matches('.').to_owned(),
+        false => s.to_owned(),
+    };
+    let a = v.abs();
+    if !v.is_finite() || v == 0.0 {
+        format!("{v}")
+    } else if (1e-4..1e6).contains(&a) {
+        let decimals = (5 - a.log10().floor() as i32).max(0) as usize;
+        trim(&format!("{v:.decimals$}"))
+    } else {
+        let s = format!("{v:.5e}");
+        let (mantissa, exponent) = s.split_once('e').unwrap_or((&s, "0"));
+        format!("{}e{exponent}", trim(mantissa))
+    }
+}

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec2;
 
-pub use error::{line_of, BadInput, ScenarioError};
+pub use error::{line_of, short, BadInput, ScenarioError};
 pub use spec::*;
 
 use crate::contact::{ContactLaw, CoulombFriction, LinearNormal, LudingNormal, NormalModel};
@@ -26,6 +26,8 @@ use crate::world::{Settings, World};
 pub const DEFAULT_MAX_OVERLAP: f64 = 0.2;
 /// Default skin as a fraction of the smallest radius.
 pub const DEFAULT_SKIN_FRACTION: f64 = 0.3;
+/// The most steps a run (or a biaxial preparation) may take: 10¹².
+pub const MAX_STEPS: f64 = 1e12;
 /// `dt = "auto"` is the collision time divided by this.
 pub const AUTO_DT_DIVISOR: f64 = 50.0;
 
@@ -78,15 +80,25 @@ impl Scenario {
     /// Reads and checks a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Res<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: path.to_path_buf(),
-            field: String::new(),
-            line: None,
-            problem: format!("cannot read the file: {e}"),
-            fix: match std::fs::read(path).ok().filter(|b| b.starts_with(b"RRF")) {
-                Some(_) => "this is a Rerun recording: open it with `dem view` under a name that ends in .rrd".into(),
-                None => "check the path; scenarios are TOML files, e.g. scenarios/biaxial.toml".into(),
-            },
+        let text = crate::output::read_input(path, "scenario file").map_err(|e| {
+            let text = format!("{e:#}");
+            let (problem, fix) = text.split_once("\n  fix: ").unwrap_or((&text, ""));
+            let rerun = std::fs::File::open(path).ok().and_then(|mut f| {
+                let mut head = [0u8; 3];
+                std::io::Read::read_exact(&mut f, &mut head).ok()?;
+                (&head == b"RRF").then_some(())
+            });
+            ScenarioError {
+                file: path.to_path_buf(),
+                field: String::new(),
+                line: None,
+                problem: problem.to_owned(),
+                fix: match rerun {
+                    Some(_) => "this is a Rerun recording: open it with `dem view` under a name that ends in .rrd".into(),
+                    None if !fix.is_empty() => format!("{fix}; scenarios are TOML files, e.g. scenarios/biaxial.toml"),
+                    None => "check the path; scenarios are TOML files, e.g. scenarios/biaxial.toml".into(),
+                },
+            }
         })?;
         Self::from_text(path, &text)
     }
@@ -246,7 +258,7 @@ impl Ctx {
         } else {
             Err(self.err(
                 field,
-                format!("{what} must be a positive number, got {v}"),
+                format!("{what} must be a positive number, got {}", short(v)),
                 format!("set `{field}` to a value > 0 ({what})"),
             ))
         }
@@ -258,7 +270,7 @@ impl Ctx {
         } else {
             Err(self.err(
                 field,
-                format!("{what} must be zero or positive, got {v}"),
+                format!("{what} must be zero or positive, got {}", short(v)),
                 format!("set `{field}` to a value ≥ 0 ({what})"),
             ))
         }
@@ -281,11 +293,12 @@ impl Ctx {
         if !(max_overlap > 0.0 && max_overlap <= 1.0) {
             return Err(self.err(
                 "simulation.max_overlap",
-                format!("max_overlap must be in (0, 1], got {max_overlap}"),
+                format!("max_overlap must be in (0, 1], got {}", short(max_overlap)),
                 "give the largest allowed overlap as a fraction of the smaller radius, e.g. 0.2",
             ));
         }
         let particles = self.particles(&spec.particles)?;
+        self.particle_numbers(&particles, &spec.particles)?;
         let walls = match &spec.biaxial {
             Some(b) => self.biaxial_walls(b, &spec, &law)?,
             None => self.walls(&spec.walls, &law)?,
@@ -324,6 +337,15 @@ impl Ctx {
                 );
             }
         }
+        if !(dt_critical.is_normal() && dt_critical > 0.0 && collision_time.is_normal()) {
+            let zeta = timestep::damping_ratio(k, gamma, m12_min);
+            let (field, fix) = if zeta > 1e3 {
+                ("contact.gamma_n", format!("lower gamma_n: critical damping (ζ = 1) of the smallest pair is γn = {} kg/s", short(2.0 * (k * m12_min).sqrt())))
+            } else {
+                ("contact", "give stiffnesses (N/m) and particle masses (kg) whose collision time √(m/k) a double can hold".into())
+            };
+            return Err(self.err(field, format!("no time step can integrate {bound_by} on the smallest pair mass {} kg: its stability bound is {} s (damping ratio ζ = {})", short(m12_min), short(dt_critical), short(zeta)), fix));
+        }
         let (dt, dt_auto) = match &sim.dt {
             TimeStepSpec::Seconds(dt) => (
                 self.positive("simulation.dt", *dt, "the time step in seconds")?,
@@ -339,6 +361,11 @@ impl Ctx {
             }
         };
         if dt >= dt_critical {
+            let zeta = timestep::damping_ratio(k, gamma, m12_min);
+            let overdamped = match zeta > 1.0 {
+                true => format!("; the dashpot sets this bound (damping ratio ζ = {}): lowering gamma_n to critical damping, {} kg/s, allows {} s", short(zeta), short(2.0 * (k * m12_min).sqrt()), short(timestep::critical_dt(k, 2.0 * (k * m12_min).sqrt(), m12_min))),
+                false => String::new(),
+            };
             let fix = if dt_auto {
                 // "auto" is t_c/50 of the normal spring; a stiff kt or a heavy damping (ζ ≫ 1)
                 // can bound dt below it.
@@ -346,12 +373,14 @@ impl Ctx {
                     "dt = \"auto\" ({dt:.4e} s) follows the normal collision time only: give dt = {:.4e} s \
                      (0.9 of the bound) explicitly, or lower the stiffness or damping that sets the bound",
                     0.9 * dt_critical
-                )
-            } else {
+                ) + &overdamped
+            } else if collision_time / AUTO_DT_DIVISOR < dt_critical {
                 format!(
                     "use dt = \"auto\" ({:.4e} s, the collision time / 50) or any dt well below {dt_critical:.4e} s",
                     collision_time / AUTO_DT_DIVISOR
-                )
+                ) + &overdamped
+            } else {
+                format!("give dt = {:.4e} s (0.9 of the bound)", 0.9 * dt_critical) + &overdamped
             };
             return Err(self.err(
                 if dt_auto { bound_field } else { "simulation.dt" },
@@ -410,7 +439,66 @@ impl Ctx {
             Some(s) => self.positive("simulation.skin", s, "the Verlet skin in metres")?,
             None => DEFAULT_SKIN_FRACTION * a_min,
         };
-        let steps = (duration / dt).round().max(1.0) as u64;
+        // Step counts beyond 10¹² (a week at 10⁶ steps per second) are refused: `dt = 1e-320` had
+        // asked for 18446744073709551615 steps and run on and on.
+        let count = |time: f64, time_field: &str| -> Res<u64> {
+            let n = (time / dt).round();
+            if n.is_finite() && n <= MAX_STEPS {
+                return Ok(n.max(1.0) as u64);
+            }
+            let (field, fix) = if dt < 1e-6 * collision_time {
+                (
+                    "simulation.dt",
+                    format!(
+                        "use dt = \"auto\" ({} s, the collision time / 50)",
+                        short(collision_time / AUTO_DT_DIVISOR)
+                    ),
+                )
+            } else {
+                (
+                    time_field,
+                    format!("give at most {} s", short(MAX_STEPS * dt)),
+                )
+            };
+            Err(self.err(
+                field,
+                format!(
+                    "{time_field} / dt = {} / {} s is {}: beyond the {} steps a run may take",
+                    short(time),
+                    short(dt),
+                    match n.is_finite() {
+                        true => format!("{} steps", short(n)),
+                        false => "more steps than a double counts".into(),
+                    },
+                    short(MAX_STEPS)
+                ),
+                fix,
+            ))
+        };
+        let duration_field = match (sim.duration, &spec.biaxial) {
+            (None, Some(_)) => "biaxial.period",
+            _ => "simulation.duration",
+        };
+        let steps = count(duration, duration_field)?;
+        if let Some(b) = &spec.biaxial {
+            count(b.preparation_max_time, "biaxial.preparation_max_time")?;
+            let i = {
+                let d = 2.0 * particles.radius.iter().sum::<f64>() / particles.len() as f64;
+                let rho = particles.total_mass() / particles.total_area();
+                b.final_strain * std::f64::consts::PI / b.period * d * (rho / b.pressure).sqrt()
+            };
+            if !(i.is_finite() && i > 0.0) {
+                return Err(self.err(
+                    "biaxial.pressure",
+                    format!(
+                        "p = {} N/m gives the inertial number I = ε̇ d √(ρ/p) = {}",
+                        short(b.pressure),
+                        short(i)
+                    ),
+                    "give the side pressure in N/m (the paper: 20 to 500 N/m)",
+                ));
+            }
+        }
         let output_every = ((interval / dt).round() as u64).max(1);
         // A stress-controlled wall's damping is integrated explicitly: stable for γ_w Δt/m_w < 2.
         // (A biaxial scenario's walls are made fixed here and checked below.)
@@ -538,7 +626,7 @@ impl Ctx {
                 )?;
                 if let Some(phi) = c.phi_f {
                     if !(phi > 0.0 && phi <= 1.0) {
-                        return Err(self.err("contact.phi_f", format!("phi_f = {phi} is outside (0, 1]"), "phi_f is the plastic-flow depth relative to a12, typically 0.05; remove it for a constant k2"));
+                        return Err(self.err("contact.phi_f", format!("phi_f = {} is outside (0, 1]", short(phi)), "phi_f is the plastic-flow depth relative to a12, typically 0.05; remove it for a constant k2"));
                     }
                     if k1 == k2 {
                         return Err(self.err(
@@ -582,7 +670,11 @@ impl Ctx {
         if mu_d > mu_s {
             return Err(self.err(
                 "contact.mu_d",
-                format!("mu_d = {mu_d} is larger than mu_s = {mu_s}"),
+                format!(
+                    "mu_d = {} is larger than mu_s = {}",
+                    short(mu_d),
+                    short(mu_s)
+                ),
                 "dynamic friction cannot exceed static friction: set mu_d ≤ mu_s (or mu for both)",
             ));
         }
@@ -631,7 +723,7 @@ impl Ctx {
                     let f = |name: &str| format!("particles.list[{k}].{name}");
                     for (name, v) in [("x", q.x), ("y", q.y), ("vx", q.vx), ("vy", q.vy), ("omega", q.omega)] {
                         if !v.is_finite() {
-                            return Err(self.err(&f(name), format!("{name} must be finite, got {v}"), "give a finite number"));
+                            return Err(self.err(&f(name), format!("{name} must be finite, got {}", short(v)), "give a finite number"));
                         }
                     }
                     let a = self.positive(&f("radius"), q.radius, "the radius in metres")?;
@@ -663,7 +755,7 @@ impl Ctx {
                 let r0 = self.positive("particles.generate.radius", g.radius[0], "the smallest radius in metres")?;
                 let r1 = self.positive("particles.generate.radius", g.radius[1], "the largest radius in metres")?;
                 if r0 > r1 {
-                    return Err(self.err("particles.generate.radius", format!("radius = [{r0}, {r1}] is not [min, max]"), "write the smaller radius first"));
+                    return Err(self.err("particles.generate.radius", format!("radius = [{}, {}] is not [min, max]", short(r0), short(r1)), "write the smaller radius first"));
                 }
                 let [x0, y0, x1, y1] = g.region;
                 if !(x1 > x0 && y1 > y0 && g.region.iter().all(|v| v.is_finite())) {
@@ -685,6 +777,40 @@ impl Ctx {
             }
         }
         Ok(out)
+    }
+
+    /// Every particle's mass, radius, 1/m and 1/I must be normal positive numbers: a density of
+    /// 1e-300 or a radius of 1e-300 m had given an infinite 1/I, and `check` had printed NaN.
+    fn particle_numbers(&self, p: &Particles, spec: &ParticlesSpec) -> Res<()> {
+        let normal = |v: f64| v.is_normal() && v > 0.0;
+        for i in 0..p.len() {
+            let (a, m) = (p.radius[i], p.mass[i]);
+            if normal(a) && normal(m) && normal(p.inv_mass[i]) && normal(p.inv_inertia[i]) {
+                continue;
+            }
+            let listed = !spec.list.is_empty();
+            let field = match (listed, normal(a)) {
+                (true, false) => format!("particles.list[{i}].radius"),
+                (true, true) if spec.list[i].mass.is_some() => format!("particles.list[{i}].mass"),
+                (false, false) => "particles.generate.radius".into(),
+                // A density a user would give, on disks whose mass still degenerates: the radius.
+                (false, true) if spec.density.is_some_and(|d| (1e-100..1e100).contains(&d)) => {
+                    "particles.generate.radius".into()
+                }
+                _ => "particles.density".into(),
+            };
+            let which = [
+                ("its radius", a),
+                ("its mass", m),
+                ("1/m", p.inv_mass[i]),
+                ("1/I = 2/(m a²)", p.inv_inertia[i]),
+            ]
+            .into_iter()
+            .find(|(_, v)| !normal(*v))
+            .map_or("", |(w, _)| w);
+            return Err(self.err(&field, format!("particle {i} (radius {} m): {which} is beyond what a double holds (1e-308 to 1e308)", short(a)), "give the radius in metres and the mass (or density, kg/m²) in SI units, within 1e-100 and 1e100"));
+        }
+        Ok(())
     }
 
     fn walls(&self, specs: &[WallSpec], law: &ContactLaw) -> Res<Vec<Wall>> {
@@ -857,7 +983,10 @@ impl Ctx {
         if !(b.final_strain > 0.0 && b.final_strain < 0.5) {
             return Err(self.err(
                 &f("final_strain"),
-                format!("final_strain = {} is outside (0, 0.5)", b.final_strain),
+                format!(
+                    "final_strain = {} is outside (0, 0.5)",
+                    short(b.final_strain)
+                ),
                 "give the vertical compression at the end as a fraction, e.g. 0.15 for 15 %",
             ));
         }
@@ -934,7 +1063,7 @@ impl Ctx {
                 } else {
                     "particles".into()
                 };
-                return Err(self.err(&field, format!("particles {i} and {j} overlap by {delta:.3e} m = {ratio:.3} of the smaller radius at the start (limit simulation.max_overlap = {limit})"), "move them apart (the centres must be at least a_i + a_j apart), or raise simulation.max_overlap if the overlap is intended"));
+                return Err(self.err(&field, format!("particles {i} and {j} overlap by {delta:.3e} m = {ratio:.3} of the smaller radius at the start (limit simulation.max_overlap = {})", short(limit)), "move them apart (the centres must be at least a_i + a_j apart), or raise simulation.max_overlap if the overlap is intended"));
             }
         }
         for (k, w) in walls.iter().enumerate() {

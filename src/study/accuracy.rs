@@ -367,6 +367,7 @@ pub fn biaxial_cases(
         let key = biaxial::preparation_key(&case);
         crate::restart::save(&w, &cache.join(format!("prep-{key}.json")))?;
         let dir = work.join(format!("case-{k}"));
+        let _claim = crate::output::claim(&dir, crate::output::Start::Overwrite)?;
         let start = Instant::now();
         let end = biaxial::run(&case, &dir, &cache, None, stop, false)?;
         let run_time = start.elapsed().as_secs_f64();

@@ -13,7 +13,8 @@ use std::sync::atomic::AtomicBool;
 /// time). Returns the markdown table.
 /// A set `stop` ends it early with the error [`crate::monitor::Interrupted`].
 pub fn run_accuracy(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
-    crate::output::create_out(out)?;
+    // One study per folder at a time (what it writes is regenerated whole).
+    let _claim = crate::output::claim(out, crate::output::Start::Overwrite)?;
     let curves = accuracy::analytic(&accuracy::RESOLUTIONS, stop)?;
     let mut md = String::new();
     writeln!(md, "| quantity | exact | observed order | error at 10 / 40 / 160 / 640 steps per contact | run time at 40 / 640 |")?;
@@ -154,7 +155,7 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
 /// 0.5 against the bound → OUT/stability.md. Returns the table.
 /// A set `stop` ends it early with the error [`crate::monitor::Interrupted`].
 pub fn run_stability(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
-    crate::output::create_out(out)?;
+    let _claim = crate::output::claim(out, crate::output::Start::Overwrite)?;
     let mut md = String::new();
     writeln!(
         md,
