@@ -1098,7 +1098,13 @@ mod recorder {
         pub fn finish(self, args: &RecordArgs) -> anyhow::Result<()> {
             #[cfg(feature = "recording")]
             if let Some(r) = self.inner {
-                let report = r.finish()?;
+                let report = r.finish().with_context(|| match &args.save {
+                    Some(p) => format!(
+                        "the recording {} is incomplete: writing it failed (a full disk?)\n  fix: free space on its disk or give --save a file on another one; the run's CSV files are complete",
+                        p.display()
+                    ),
+                    None => "the recording could not be handed to the viewer in full\n  fix: record with --save FILE.rrd and open it afterwards; the run's CSV files are complete".into(),
+                })?;
                 let to = match &args.save {
                     Some(p) => format!("{} (open it with `rerun {}`)", p.display(), p.display()),
                     None => "the viewer".into(),

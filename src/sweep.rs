@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{self, MohrCoulomb, Summary};
 use crate::biaxial;
 use crate::contact::NormalModel;
-use crate::scenario::{BadInput, Scenario, ScenarioSpec};
+use crate::scenario::{short_numbers, BadInput, Scenario, ScenarioSpec};
 
 /// A sweep file.
 #[derive(Clone, Debug, Deserialize)]
@@ -69,9 +69,9 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
     match e.span() {
         Some(span) => {
             let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            format!("{}:{line}: {}", path.display(), e.message())
+            format!("{}:{line}: {}", path.display(), short_numbers(e.message()))
         }
-        None => format!("{}: {}", path.display(), e.message()),
+        None => format!("{}: {}", path.display(), short_numbers(e.message())),
     }
 }
 

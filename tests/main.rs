@@ -12,6 +12,7 @@ mod energy;
 mod faults;
 mod fields;
 mod friction;
+mod fuzz;
 mod keys;
 mod lanes;
 mod locality;

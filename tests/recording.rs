@@ -2,13 +2,11 @@
 //! and absent (no thread, no snapshot) when not asked for.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use dem::record::{read_rrd, RrdSummary};
 
-fn dem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dem"))
-}
+use crate::support::dem;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("dem-rec-test-{}-{name}", std::process::id()));
@@ -462,6 +460,61 @@ fn a_viewer_that_never_answers_ends_the_run_after_a_bounded_wait() {
         "the run's files complete"
     );
     drop(held);
+}
+
+#[test]
+fn a_recording_corrupted_in_the_middle_is_read_up_to_the_damage_without_a_panic() {
+    let dir = scratch("corrupt");
+    let path = box_scenario(&dir, "1e-3");
+    let rrd = dir.join("r.rrd");
+    let o = run_in(&dir, &path, &["--save".as_ref(), rrd.as_os_str()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let whole = read_rrd(&rrd).unwrap();
+    let mut bytes = std::fs::read(&rrd).unwrap();
+    // Garbage over a stretch in the middle, and the file cut at odd places.
+    let n = bytes.len();
+    for b in &mut bytes[n / 2..n / 2 + 64.min(n / 4)] {
+        *b = 0xA5;
+    }
+    let corrupt = dir.join("corrupt.rrd");
+    std::fs::write(&corrupt, &bytes).unwrap();
+    for cut in [n / 3, n / 2 + 7, n - 1] {
+        let part = dir.join(format!("cut-{cut}.rrd"));
+        std::fs::write(&part, &bytes[..cut]).unwrap();
+        let r = std::panic::catch_unwind(|| read_rrd(&part)).expect("no panic");
+        let r = r.unwrap();
+        assert!(
+            r.messages < whole.messages,
+            "read up to the damage: {} of {}",
+            r.messages,
+            whole.messages
+        );
+    }
+    let r = std::panic::catch_unwind(|| read_rrd(&corrupt))
+        .expect("no panic")
+        .unwrap();
+    assert!(
+        r.truncated && r.messages > 0 && r.messages < whole.messages,
+        "{} of {} messages",
+        r.messages,
+        whole.messages
+    );
+}
+
+#[test]
+fn a_recording_onto_a_full_disk_ends_the_run_with_its_csv_complete_and_names_the_file() {
+    let dir = scratch("full");
+    let path = box_scenario(&dir, "1e-3");
+    let o = run_in(&dir, &path, &["--save".as_ref(), "/dev/full".as_ref()]);
+    let err = stderr(&o);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("/dev/full") && err.contains("fix:"), "{err}");
+    let rows = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
+    assert!(
+        rows.lines().count() > 2 && rows.ends_with('\n'),
+        "the CSV outputs are complete"
+    );
 }
 
 #[cfg(feature = "viewer")]

@@ -120,3 +120,30 @@ pub fn short(v: f64) -> String {
         format!("{}e{exponent}", trim(mantissa))
     }
 }
+
+/// `text` with every number of more than 12 characters printed [`short`] (the TOML parser's own
+/// messages print a value like 1e-320 with all its digits).
+pub fn short_numbers(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut number = String::new();
+    let flush = |number: &mut String, out: &mut String| {
+        match number.parse::<f64>() {
+            Ok(v) if number.len() > 12 => out.push_str(&short(v)),
+            _ => out.push_str(number),
+        }
+        number.clear();
+    };
+    for c in text.chars() {
+        let continues = c.is_ascii_digit()
+            || (!number.is_empty() && (c == '.' || c == 'e' || c == 'E'))
+            || ((c == '-' || c == '+') && number.ends_with(['e', 'E']));
+        if continues {
+            number.push(c);
+        } else {
+            flush(&mut number, &mut out);
+            out.push(c);
+        }
+    }
+    flush(&mut number, &mut out);
+    out
+}

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec2;
 
-pub use error::{line_of, short, BadInput, ScenarioError};
+pub use error::{line_of, short, short_numbers, BadInput, ScenarioError};
 pub use spec::*;
 
 use crate::contact::{ContactLaw, CoulombFriction, LinearNormal, LudingNormal, NormalModel};
@@ -161,7 +161,7 @@ impl Ctx {
                 .count()
                 + 1
         });
-        let msg = e.message().trim().to_string();
+        let msg = short_numbers(e.message().trim());
         let quoted = msg.split('`').nth(1).unwrap_or("").to_string();
         let mut table = line.map(|l| self.table_at(l)).unwrap_or_default();
         // A key of an inline table (`motion = { type = "stress", … }`) belongs to that table.
@@ -766,7 +766,7 @@ impl Ctx {
                     let area = (x1 - x0) * (y1 - y0);
                     let mean_a2 = (r0 * r0 + r0 * r1 + r1 * r1) / 3.0;
                     let fraction = g.count as f64 * std::f64::consts::PI * mean_a2 / area;
-                    self.err("particles.generate.region", format!("only {placed} of {} particles fit without overlap (the disks would cover {:.2} of the region; random placement stops near 0.5)", g.count, fraction), format!("enlarge the region (to at least {:.3e} m² for an area fraction of 0.4) or generate fewer particles; compress them afterwards with walls", g.count as f64 * std::f64::consts::PI * mean_a2 / 0.4))
+                    self.err("particles.generate.region", format!("only {placed} of {} particles fit without overlap (the disks would cover {} of the region; random placement stops near 0.5)", g.count, short(fraction)), format!("enlarge the region (to at least {:.3e} m² for an area fraction of 0.4) or generate fewer particles; compress them afterwards with walls", g.count as f64 * std::f64::consts::PI * mean_a2 / 0.4))
                 })?;
                 let mut rng = generate::Rng::new(g.seed ^ 0xA5A5_A5A5);
                 for (x, a) in pos.into_iter().zip(rad) {
@@ -1046,7 +1046,7 @@ impl Ctx {
             return Err(self.err(
                 "biaxial.preparation_speed",
                 format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", ratio(c)),
-                format!("raise biaxial.wall_mass to at least {:.2e} kg or preparation_speed to at least {:.3} m/s", m * c / 1.9, speed * c / 1.9),
+                format!("raise biaxial.wall_mass to at least {} kg or preparation_speed to at least {} m/s", short(m * c / 1.9), short(speed * c / 1.9)),
             ));
         }
         Ok(())
@@ -1070,7 +1070,7 @@ impl Ctx {
             for i in 0..p.len() {
                 let delta = p.radius[i] - w.distance(p.pos[i]);
                 if delta > limit * p.radius[i] {
-                    return Err(self.err(&format!("walls[{k}].point"), format!("particle {i} overlaps wall \"{}\" by {delta:.3e} m = {:.3} of its radius at the start (or lies behind it)", w.name, delta / p.radius[i]), "move the wall or the particles; the wall's normal must point into the domain where the particles are"));
+                    return Err(self.err(&format!("walls[{k}].point"), format!("particle {i} overlaps wall \"{}\" by {delta:.3e} m = {} of its radius at the start (or lies behind it)", w.name, short(delta / p.radius[i])), "move the wall or the particles; the wall's normal must point into the domain where the particles are"));
                 }
             }
         }
