@@ -4,6 +4,7 @@
 mod support;
 
 mod analysis;
+mod architecture;
 mod biaxial;
 mod cli;
 mod collisions;
