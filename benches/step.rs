@@ -2,7 +2,7 @@
 //! packing (see `dem bench` for the ns-per-particle-step table).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use dem::bench::{bench_world, BenchLaw};
+use dem::experiments::bench::{bench_world, BenchLaw};
 
 fn step(c: &mut Criterion) {
     let mut group = c.benchmark_group("step");

@@ -1,7 +1,7 @@
 //! `dem`: a 2D discrete element simulator for cohesive, frictional fine powders.
 //!
 //! The physics is S. Luding, "Shear flow modeling of cohesive and frictional fine powder"
-//! (Powder Technology 2005) with the contact model written out in `contact-model.md`:
+//! (Powder Technology 2005) with the contact model written out in `docs/contact-model.md`:
 //! disks, Luding's elasto-plastic adhesive normal law, a tangential spring-dashpot with
 //! static and dynamic Coulomb friction, and straight walls that are fixed, driven on a path,
 //! or held at a pressure.
@@ -15,48 +15,30 @@
 //!   they touch; the normal force `f^n` is positive when repulsive.
 //! * Angles and angular velocities are counter-clockwise positive (about +z out of the plane).
 //!
-//! # Pipeline
-//! The top-level modules are the stages of one time step, in the order [`world::World::step`]
-//! runs them: [`integrate`] (half kick and drift in one pass), [`walls`] (wall motion),
-//! [`neighbours`] (Verlet list on a cell grid, spatial order), [`wall_contacts`] and [`forces`]
-//! (the walls' contacts and the pair loop, in blocks with a fixed order of additions) using
-//! [`contact`] (the force law, history per pair), [`integrate`] again (second half kick) and
-//! [`diagnostics`] (blow-up detection). [`scenario`] reads and checks the TOML input, [`output`]
-//! writes CSV, [`timestep`] holds the analytic collision and stability formulas, [`cli`] is the
-//! `dem` program.
+//! # Layers
+//! Each folder is a layer; a module uses only the layers below its own (a test reads the
+//! imports and fails on a cycle):
+//!
+//! | layer | what it holds |
+//! |---|---|
+//! | [`app`] | the `dem` program: arguments, commands, what `check` prints, the bench table |
+//! | [`viewer`] | the interactive debugger: the steerable session and its window |
+//! | [`experiments`] | protocols on a world: the one run loop, preparation, the biaxial test, sweeps, `dem paper`, studies, the benchmark scene |
+//! | [`watch`] | who looks at a run: the monitor interface, Rerun recordings |
+//! | [`io`] | scenario files, CSV outputs, restart files, charts |
+//! | [`measure`] | what is measured of a box: stresses and strains, local fields, material parameters and fits |
+//! | [`engine`] | the world and its time step: stages, neighbours, the reference kernels, health checks; [`engine::fast`] the optimised kernels behind one door |
+//! | [`model`] | the physics: particles, walls, contact laws, the time-step bound; no threads, no I/O |
+//! | [`simd`] | eight f64 lanes, a number type the vector kernels and the laws' eight-lane forms use |
 
-pub mod analysis;
-pub mod bench;
-pub mod biaxial;
-pub mod block_pass;
-pub mod cli;
-pub mod contact;
-pub mod diagnostics;
-pub mod fields;
-pub mod forces;
-pub mod integrate;
-pub mod lanes;
+pub mod app;
+pub mod engine;
+pub mod experiments;
+pub mod io;
 pub mod measure;
-pub mod monitor;
-pub mod neighbours;
-pub mod output;
-pub mod paper;
-pub mod particles;
-pub mod plots;
-pub mod prepare;
-#[cfg(feature = "recording")]
-pub mod record;
-pub mod restart;
-pub mod scenario;
-pub mod session;
-pub mod study;
-pub mod sweep;
-pub mod team;
-pub mod timestep;
-#[cfg(feature = "viewer")]
-pub mod ui;
-pub mod wall_contacts;
-pub mod walls;
-pub mod world;
+pub mod model;
+pub mod simd;
+pub mod viewer;
+pub mod watch;
 
 pub use glam::DVec2;

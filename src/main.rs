@@ -1,5 +1,5 @@
-//! The `dem` program: parses the command line and runs it (see [`dem::cli`]).
+//! The `dem` program: parses the command line and runs it (see [`dem::app`]).
 
 fn main() -> std::process::ExitCode {
-    dem::cli::main()
+    dem::app::main()
 }

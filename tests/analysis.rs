@@ -1,6 +1,6 @@
 //! The analysis of biaxial runs on constructed data with known answers.
 
-use dem::analysis::{mohr_coulomb, summarize, Row};
+use dem::measure::analysis::{mohr_coulomb, summarize, Row};
 
 #[test]
 fn the_mohr_coulomb_fit_recovers_the_tangent_of_circles_built_on_it() {

@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use dem::biaxial;
-use dem::measure::measure_box;
-use dem::scenario::Scenario;
+use dem::experiments::biaxial;
+use dem::measure::box_state::measure_box;
+use dem::io::scenario::Scenario;
 use dem::DVec2;
 
 fn data(name: &str) -> PathBuf {
@@ -25,7 +25,7 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn contact_stress_equals_wall_stress_in_a_relaxed_packing() {
     let s = Scenario::load(data("small-biaxial.toml")).unwrap();
-    let w = biaxial::prepared(&s, &scratch("relaxed"), &dem::monitor::NEVER).unwrap();
+    let w = biaxial::prepared(&s, &scratch("relaxed"), &dem::engine::diagnostics::NEVER).unwrap();
     let b = measure_box(&w);
     // Relaxed to KE < 1e-2 E_el: the dynamic remainder is a fraction of a percent.
     assert!(
@@ -57,14 +57,14 @@ fn the_virial_of_a_packing_at_rest_under_gravity_equals_weight_times_height_of_t
     // Settle the prepared packing under gravity with the lid lifted off: V·σzz = W·z_cm
     // (the floor at z = 0 carries the weight; contact-model.md §5.2).
     let s = Scenario::load(data("small-biaxial.toml")).unwrap();
-    let mut w = biaxial::prepared(&s, &scratch("virial"), &dem::monitor::NEVER).unwrap();
+    let mut w = biaxial::prepared(&s, &scratch("virial"), &dem::engine::diagnostics::NEVER).unwrap();
     let g = 9.81 * 50.0; // a strong gravity settles it quickly
     w.settings.gravity = DVec2::new(0.0, -g);
     w.walls[3].offset -= 0.02; // lift the lid, and keep it there
-    w.set_wall_control(3, dem::walls::WallControl::Fixed);
+    w.set_wall_control(3, dem::model::walls::WallControl::Fixed);
     w.law.normal = match w.law.normal {
-        dem::contact::NormalModel::Luding(l) => dem::contact::NormalModel::Luding(
-            dem::contact::LudingNormal::new(l.k1, l.k2, 0.0, 0.5, None),
+        dem::model::contact::NormalModel::Luding(l) => dem::model::contact::NormalModel::Luding(
+            dem::model::contact::LudingNormal::new(l.k1, l.k2, 0.0, 0.5, None),
         ),
         other => other,
     };
@@ -129,7 +129,7 @@ fn a_small_biaxial_test_runs_from_preparation_to_summary() {
     );
     // The right wall holds the side pressure through the loading (within the dynamic error of a
     // fast, small test).
-    let rows = dem::plots::read_columns(&out.join("run/series.csv"), &["sigma_xx_wall"]).unwrap();
+    let rows = dem::io::plots::read_columns(&out.join("run/series.csv"), &["sigma_xx_wall"]).unwrap();
     let mean = rows[0].iter().sum::<f64>() / rows[0].len() as f64;
     assert!(
         (mean - 100.0).abs() < 10.0,
@@ -219,15 +219,15 @@ fn a_restart_file_is_resumed_only_by_its_own_scenario_and_never_after_a_blow_up(
 
 #[test]
 fn two_shards_merged_equal_the_whole_sweep() {
-    let sweep = dem::sweep::load(&data("small-sweep.toml")).unwrap();
+    let sweep = dem::experiments::sweep::load(&data("small-sweep.toml")).unwrap();
     let stop = AtomicBool::new(false);
     let whole = scratch("sweep-whole");
-    let report = dem::sweep::run(&sweep, &whole, None, None, &stop).unwrap();
+    let report = dem::experiments::sweep::run(&sweep, &whole, None, None, &stop).unwrap();
     let fits_whole = report.fits.expect("fits after the whole sweep");
     let sharded = scratch("sweep-shards");
-    let first = dem::sweep::run(&sweep, &sharded, None, Some((1, 2)), &stop).unwrap();
+    let first = dem::experiments::sweep::run(&sweep, &sharded, None, Some((1, 2)), &stop).unwrap();
     assert!(first.fits.is_none() && first.ran.len() == 2 && first.missing.len() == 2);
-    let second = dem::sweep::run(&sweep, &sharded, None, Some((2, 2)), &stop).unwrap();
+    let second = dem::experiments::sweep::run(&sweep, &sharded, None, Some((2, 2)), &stop).unwrap();
     assert_eq!(second.ran.len(), 2);
     let fits_sharded = second.fits.expect("the last shard fits");
     assert_eq!(fits_whole, fits_sharded);

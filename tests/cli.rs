@@ -322,7 +322,7 @@ fn the_packing_written_for_lammps_is_the_packing_the_bench_steps() {
     // every disk of the world `dem bench` times (tiled above 4000 disks), every value exact.
     let n = 12_000;
     let path = scratch("packing").join("packing.csv");
-    dem::bench::write_packing(n, &path, &dem::monitor::NEVER).unwrap();
+    dem::experiments::bench::write_packing(n, &path, &dem::engine::diagnostics::NEVER).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines();
     let parse = |l: &str| -> Vec<f64> { l.split(',').map(|v| v.parse().unwrap()).collect() };
@@ -333,7 +333,7 @@ fn the_packing_written_for_lammps_is_the_packing_the_bench_steps() {
             [v[0], v[1], v[2], v[3]].map(f64::to_bits)
         })
         .collect();
-    let w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingFriction)
+    let w = dem::experiments::bench::bench_world(n, dem::experiments::bench::BenchLaw::LudingFriction)
         .expect("the benchmark world builds");
     let p = &w.particles;
     let mut stepped: Vec<[u64; 4]> = (0..p.len())
@@ -388,7 +388,7 @@ fn a_bench_of_no_disks_is_refused_and_a_few_disks_are_timed() {
     );
     for n in [8, 33] {
         let (p, size) =
-            dem::bench::jammed_packing(n, 1, &dem::monitor::NEVER).expect("a few disks pack");
+            dem::experiments::bench::jammed_packing(n, 1, &dem::engine::diagnostics::NEVER).expect("a few disks pack");
         assert_eq!(p.len(), n);
         // Pressed against the walls at 100 N/m a disk overlaps them by about 4 µm (0.2 N on
         // k1 = 5e4 N/m), under 1 % of the smallest radius: 5 % of its radius is room enough.
@@ -808,7 +808,7 @@ fn every_dem_command_in_the_readme_parses_and_names_files_that_exist() {
         cmds.len()
     );
     for words in &cmds {
-        if let Err(e) = dem::cli::Cli::try_parse_from(words) {
+        if let Err(e) = dem::app::Cli::try_parse_from(words) {
             panic!("README: `{}` does not parse:\n{e}", words.join(" "));
         }
         for w in words.iter().filter(|w| w.starts_with("scenarios/")) {

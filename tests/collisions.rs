@@ -1,7 +1,7 @@
 //! Two-body normal collisions against the analytic solutions of contact-model.md §4.1 / §2.
 
 use crate::support::*;
-use dem::timestep;
+use dem::model::timestep;
 
 /// §4.1 table: m12 = 0.5, k = 1000, for γ0 = 0, 5, 20: (t_c, e_n).
 const TABLE: [(f64, f64, f64); 3] = [

@@ -1,10 +1,10 @@
 //! Same scenario, same results, bit for bit, whatever the number of threads.
 
-use dem::contact::{ContactLaw, CoulombFriction, FrictionLoad, LudingNormal, NormalModel};
-use dem::particles::Particles;
-use dem::scenario::generate::{random_disks, Rng};
-use dem::walls::{Wall, WallControl, WallLength};
-use dem::world::{Settings, World};
+use dem::model::contact::{ContactLaw, CoulombFriction, FrictionLoad, LudingNormal, NormalModel};
+use dem::model::particles::Particles;
+use dem::io::scenario::generate::{random_disks, Rng};
+use dem::model::walls::{Wall, WallControl, WallLength};
+use dem::engine::world::{Settings, World};
 use dem::DVec2;
 
 /// 12 000 disks (enough that every parallel loop splits), Luding with cohesion and friction,
@@ -137,8 +137,8 @@ fn every_encoding_of_the_pair_loop_and_the_kick_gives_bit_identical_results() {
     // their order (no fused multiply-adds: one in the AVX-512 drift fails this test), so
     // machines with and without them follow the same trajectories. Each law takes its own
     // path through the vector loop (branch-free forms, or lane by lane for φf and kt = 0).
-    use dem::contact::LinearNormal;
-    use dem::forces::Encoding;
+    use dem::model::contact::LinearNormal;
+    use dem::engine::fast::encoding::Encoding;
     let friction = crate::support::coulomb(2e4, 0.5, 0.4);
     let luding = LudingNormal::new(5e4, 1e5, 2e4, 0.1, None);
     let laws = [
@@ -178,9 +178,8 @@ fn every_encoding_of_the_pair_loop_and_the_kick_gives_bit_identical_results() {
             },
         ),
     ];
-    let _only_this = crate::support::pair_loop_lock();
-    Encoding::limit(Encoding::Avx512);
-    let best = Encoding::current();
+    // Each world runs the kernels it is given: no process-wide switch, no lock between tests.
+    let best = Encoding::best();
     if best == Encoding::Baseline {
         eprintln!("this CPU has neither AVX2 nor AVX-512: only the baseline pair loop exists here");
         return;
@@ -191,14 +190,13 @@ fn every_encoding_of_the_pair_loop_and_the_kick_gives_bit_identical_results() {
         .collect();
     for (name, law) in laws {
         let run = |e: Encoding| {
-            Encoding::limit(e);
             let mut w = scene_with(law);
-            assert_eq!(Encoding::current(), e);
+            w.kernels = dem::engine::fast::Kernels::at_most(e);
+            assert_eq!(w.kernels.encoding, e);
             w.run(600).unwrap();
             w
         };
         let worlds: Vec<World> = encodings.iter().map(|&e| run(e)).collect();
-        Encoding::limit(Encoding::Avx512);
         let a = &worlds[0];
         assert!(a.contact_count() > 100, "{name}: the scene has contacts");
         let bits = crate::support::state_bits;
@@ -219,7 +217,7 @@ fn a_world_of_many_blocks_without_walls_or_gravity_keeps_its_momentum() {
     // momentum, which only rounding may change here (checked: dropping one share per source
     // block and target changes it by 5 % of Σ m|v|).
     // A jammed packing of six blocks set free: it expands and its disks collide.
-    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction)
+    let mut w = dem::experiments::bench::bench_world(12_000, dem::experiments::bench::BenchLaw::LudingFriction)
         .expect("the benchmark world builds");
     w.walls.clear();
     w.settings.gravity = DVec2::ZERO;
@@ -257,10 +255,10 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
     // comes, while other blocks are still in their pair loops) and the separate passes must
     // add them in the same fixed order, on one thread or several (four threads over six
     // blocks: ranges of one or two blocks, so many lists reach into ranges above their own).
-    let mut w = dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction)
+    let mut w = dem::experiments::bench::bench_world(12_000, dem::experiments::bench::BenchLaw::LudingFriction)
         .expect("the benchmark world builds");
     stir(&mut w, 5);
-    let block = |k: u32| k as usize / dem::forces::BLOCK;
+    let block = |k: u32| k as usize / dem::engine::blocks::BLOCK;
     let p = &w.particles;
     let mut sources: std::collections::BTreeMap<u32, std::collections::BTreeSet<usize>> =
         Default::default();
@@ -293,10 +291,10 @@ fn a_world_where_every_thread_prefetches_its_next_block_gives_bit_identical_resu
     // kick state into L2 while thieves take blocks from the bottom of its range (`block_pass`):
     // the same results, bit for bit, on any number of threads (four on two cores: threads
     // preempted mid-sweep) and as single steps, which do not sweep.
-    let n = dem::block_pass::AHEAD_ON_THREADS_FROM + 20_000;
-    let mut w = dem::bench::bench_world(n, dem::bench::BenchLaw::LudingCohesionFriction)
+    let n = dem::engine::fast::sweep::AHEAD_ON_THREADS_FROM + 20_000;
+    let mut w = dem::experiments::bench::bench_world(n, dem::experiments::bench::BenchLaw::LudingCohesionFriction)
         .expect("the benchmark world builds");
-    assert!(w.particles.len() > dem::block_pass::AHEAD_ON_THREADS_FROM);
+    assert!(w.particles.len() > dem::engine::fast::sweep::AHEAD_ON_THREADS_FROM);
     stir(&mut w, 9);
     let steps = 60;
     let (runs, single) = runs_and_single_steps(&w, steps, [1, 2, 4]);
@@ -359,18 +357,18 @@ fn runs_and_single_steps<const K: usize>(
 }
 
 /// A job's result that counts one run when merged ([`merge_outcomes`] sums the speeds).
-fn one_run() -> dem::block_pass::SweepOutcome {
-    dem::block_pass::SweepOutcome {
+fn one_run() -> dem::engine::blocks::SweepOutcome {
+    dem::engine::blocks::SweepOutcome {
         max_speed2: 1.0,
         ..Default::default()
     }
 }
 
 fn merge_outcomes(
-    a: dem::block_pass::SweepOutcome,
-    b: dem::block_pass::SweepOutcome,
-) -> dem::block_pass::SweepOutcome {
-    dem::block_pass::SweepOutcome {
+    a: dem::engine::blocks::SweepOutcome,
+    b: dem::engine::blocks::SweepOutcome,
+) -> dem::engine::blocks::SweepOutcome {
+    dem::engine::blocks::SweepOutcome {
         flagged: a.flagged || b.flagged,
         max_speed2: a.max_speed2 + b.max_speed2,
         max_force2: a.max_force2.max(b.max_force2),
@@ -396,19 +394,19 @@ fn a_team_runs_each_published_sweep_once_on_the_caller_and_on_every_helper_that_
         }
         one_run()
     };
-    let sums = dem::team::with_team(3, || {
+    let sums = dem::engine::fast::team::with_team(3, || {
         (0..50)
             .map(|_| {
                 this_job.store(0, Ordering::Release);
-                dem::team::run_on_team(&job, merge_outcomes, 4).map(|o| o.max_speed2)
+                dem::engine::fast::team::run_on_team(&job, merge_outcomes, 4).map(|o| o.max_speed2)
             })
             .collect::<Vec<_>>()
     });
     assert!(sums.iter().all(|&s| s == Some(4.0)), "{sums:?}");
     assert_eq!(calls.load(Ordering::Relaxed), 200);
     // Without a team, or with a team of another size, the caller is told to run them itself.
-    assert!(dem::team::run_on_team(&job, merge_outcomes, 4).is_none());
-    assert!(dem::team::with_team(1, || dem::team::run_on_team(&job, merge_outcomes, 4)).is_none());
+    assert!(dem::engine::fast::team::run_on_team(&job, merge_outcomes, 4).is_none());
+    assert!(dem::engine::fast::team::with_team(1, || dem::engine::fast::team::run_on_team(&job, merge_outcomes, 4)).is_none());
 }
 
 #[test]
@@ -433,12 +431,12 @@ fn a_team_merges_exactly_the_runs_of_each_job_when_helpers_join_late_or_not_at_a
         }
         one_run()
     };
-    let runs = dem::team::with_team(3, || {
+    let runs = dem::engine::fast::team::with_team(3, || {
         (0..300)
             .map(|k| {
                 this_job.store(0, Ordering::Release);
                 caller_share.store(k % 5 * 100, Ordering::Relaxed);
-                let merged = dem::team::run_on_team(&job, merge_outcomes, 4)
+                let merged = dem::engine::fast::team::run_on_team(&job, merge_outcomes, 4)
                     .expect("a team of three helpers")
                     .max_speed2;
                 (merged, this_job.load(Ordering::Acquire))
@@ -473,9 +471,9 @@ fn a_team_maps_every_item_once_and_returns_the_results_in_the_items_order() {
         vec![k; k % 4]
     };
     let expected: Vec<Vec<usize>> = (0..200).map(|k| vec![k; k % 4]).collect();
-    let mapped = dem::team::with_team(2, || {
+    let mapped = dem::engine::fast::team::with_team(2, || {
         (0..20)
-            .map(|_| dem::team::map((0..200).collect(), f))
+            .map(|_| dem::engine::fast::team::map((0..200).collect(), f))
             .collect::<Vec<_>>()
     });
     assert!(mapped.iter().all(|m| *m == expected));
@@ -485,8 +483,8 @@ fn a_team_maps_every_item_once_and_returns_the_results_in_the_items_order() {
         "the helpers took some of 4000 items"
     );
     // Without a team: rayon's threads or this one, the same results.
-    assert_eq!(dem::team::map((0..200).collect(), f), expected);
-    let empty: Vec<Vec<usize>> = dem::team::with_team(1, || dem::team::map(Vec::new(), f));
+    assert_eq!(dem::engine::fast::team::map((0..200).collect(), f), expected);
+    let empty: Vec<Vec<usize>> = dem::engine::fast::team::with_team(1, || dem::engine::fast::team::map(Vec::new(), f));
     assert!(empty.is_empty());
 }
 
@@ -506,10 +504,10 @@ fn a_panic_on_a_helper_reaches_the_caller_and_ends_the_run() {
         while !joined.load(Ordering::Acquire) && start.elapsed().as_secs() < 10 {
             std::thread::yield_now();
         }
-        dem::block_pass::SweepOutcome::default()
+        dem::engine::blocks::SweepOutcome::default()
     };
     let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        dem::team::with_team(1, || dem::team::run_on_team(&job, merge_outcomes, 2))
+        dem::engine::fast::team::with_team(1, || dem::engine::fast::team::run_on_team(&job, merge_outcomes, 2))
     }));
     let message = caught
         .expect_err("the helper's panic is raised on the caller")

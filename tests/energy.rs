@@ -2,10 +2,10 @@
 //! under gravity is exact.
 
 use crate::support::*;
-use dem::particles::Particles;
-use dem::scenario::generate::Rng;
-use dem::walls::Wall;
-use dem::world::World;
+use dem::model::particles::Particles;
+use dem::io::scenario::generate::Rng;
+use dem::model::walls::Wall;
+use dem::engine::world::World;
 use dem::DVec2;
 
 /// An elastic gas: 200 disks in a box of elastic walls, random velocities, linear springs
@@ -14,7 +14,7 @@ use dem::DVec2;
 fn gas_energy_error(dt: f64, duration: f64) -> f64 {
     let law = linear(1e3, 0.0);
     let mut rng = Rng::new(7);
-    let (pos, rad) = dem::scenario::generate::random_disks(
+    let (pos, rad) = dem::io::scenario::generate::random_disks(
         200,
         0.8e-3,
         1.2e-3,
@@ -91,7 +91,7 @@ fn a_time_step_beyond_the_stability_bound_is_caught_as_energy_growth() {
     // exponentially; the energy check sees it long before the overlap limit.
     let (k, m) = (1e5, 1e-5);
     let m12 = 0.5 * m;
-    let dt = 1.05 * dem::timestep::critical_dt(k, 0.0, m12);
+    let dt = 1.05 * dem::model::timestep::critical_dt(k, 0.0, m12);
     let mut w = head_on(1e-3, m, 1e-3, linear(k, 0.0), dt);
     let failure = (0..100_000)
         .find_map(|_| {
@@ -104,7 +104,7 @@ fn a_time_step_beyond_the_stability_bound_is_caught_as_energy_growth() {
     assert!(
         matches!(
             failure.failure,
-            dem::diagnostics::Failure::EnergyGrowth { .. }
+            dem::engine::diagnostics::Failure::EnergyGrowth { .. }
         ),
         "{failure}"
     );

@@ -55,7 +55,7 @@ fn interrupted(cmd: &mut Command, after: Duration, limit: Duration) -> Option<i3
 fn a_stop_ends_a_run_at_the_next_step_in_the_state_of_that_many_single_steps() {
     // 12 000 disks: six blocks, so the steps inside the run sweep (kicks fused across steps).
     let mut stopped =
-        dem::bench::bench_world(12_000, dem::bench::BenchLaw::LudingFriction).unwrap();
+        dem::experiments::bench::bench_world(12_000, dem::experiments::bench::BenchLaw::LudingFriction).unwrap();
     let mut single = stopped.clone();
     let stop = AtomicBool::new(false);
     let ran = std::thread::scope(|s| {
@@ -362,7 +362,7 @@ fn an_out_folder_that_cannot_be_written_and_an_input_that_is_no_file_exit_2() {
     }
     // Not regular files, or too large: refused before they are read.
     let big = dir.join("big.toml");
-    std::fs::write(&big, " ".repeat((dem::output::MAX_TOML_BYTES + 1) as usize)).unwrap();
+    std::fs::write(&big, " ".repeat((dem::io::output::MAX_TOML_BYTES + 1) as usize)).unwrap();
     for input in [PathBuf::from("/dev/zero"), dir.clone(), big] {
         let o = dem().arg("check").arg(&input).output().unwrap();
         assert_eq!(
@@ -488,10 +488,10 @@ fn refusal(from: &str, to: &str) -> (String, String) {
         .find(|l| l.starts_with(from))
         .unwrap_or_else(|| panic!("test setup: `{from}`"));
     let text = base.replace(line, to);
-    match dem::scenario::Scenario::from_text("degenerate.toml", &text) {
+    match dem::io::scenario::Scenario::from_text("degenerate.toml", &text) {
         Ok(s) => panic!(
             "`{to}` was accepted; check prints:\n{}",
-            dem::cli::check_report(&s)
+            dem::app::check_report(&s)
         ),
         Err(e) => {
             let message = e.to_string();
@@ -548,7 +548,7 @@ fn a_message_prints_a_number_short() {
         (123456.7, "123457"),
         (-3.0, "-3"),
     ] {
-        assert_eq!(dem::scenario::short(v), s);
+        assert_eq!(dem::model::units::short(v), s);
     }
 }
 
@@ -640,15 +640,15 @@ fn an_output_that_cannot_be_written_is_named_and_a_damaged_sweep_summary_is_redo
     assert!(err.contains("final.csv") && err.contains("fix:"), "{err}");
     let _ = short;
     // A sweep run whose summary is cut short is not done: the next call runs it again.
-    let sweep = dem::sweep::load(&data("tests/data/small-sweep.toml")).unwrap();
+    let sweep = dem::experiments::sweep::load(&data("tests/data/small-sweep.toml")).unwrap();
     let stop = AtomicBool::new(false);
     let sweep_out = dir.join("sweep");
-    dem::sweep::run(&sweep, &sweep_out, None, None, &stop).unwrap();
+    dem::experiments::sweep::run(&sweep, &sweep_out, None, None, &stop).unwrap();
     let name = &sweep.spec.runs[0].name;
     let summary = sweep_out.join(name).join("summary.json");
     let text = std::fs::read_to_string(&summary).unwrap();
     std::fs::write(&summary, &text[..text.len() / 2]).unwrap();
-    let report = dem::sweep::run(&sweep, &sweep_out, None, None, &stop).unwrap();
+    let report = dem::experiments::sweep::run(&sweep, &sweep_out, None, None, &stop).unwrap();
     assert_eq!(report.ran, vec![name.clone()]);
     assert_eq!(std::fs::read_to_string(&summary).unwrap(), text);
 }

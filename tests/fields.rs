@@ -1,10 +1,10 @@
 //! The kinematic fields a recording colours the disks by: non-affine displacement and the local
 //! strain of the coarse-grained displacement field, against motions whose answer is known.
 
-use dem::fields::{self, BoxFrame, Neighbourhoods};
-use dem::scenario::generate::random_disks;
-use dem::scenario::Scenario;
-use dem::walls::WallControl;
+use dem::measure::fields::{self, BoxFrame, Neighbourhoods};
+use dem::io::scenario::generate::random_disks;
+use dem::io::scenario::Scenario;
+use dem::model::walls::WallControl;
 use dem::DVec2;
 
 /// 400 random disks in a 6 cm box (area fraction 0.38) (reference positions) and their mean diameter.
@@ -166,6 +166,6 @@ fn neighbourhoods_hold_exactly_the_disks_within_the_radius() {
 fn coordination_counts_each_contact_on_both_disks() {
     let pairs = [[0u32, 1], [0, 2], [1, 2], [2, 3]];
     let overlaps = [1e-6, 0.0, 2e-6, 3e-7];
-    let z = fields::coordination(4, &pairs, overlaps.into_iter());
+    let z = dem::engine::health::coordination(4, &pairs, overlaps.into_iter());
     assert_eq!(z, vec![1, 2, 2, 1]);
 }

@@ -141,7 +141,7 @@ proptest! {
         let (path, text) = &texts[which % texts.len()];
         let text = mutations.iter().fold(text.clone(), |t, &m| mutate(&t, m));
         let outcome = catch_unwind(AssertUnwindSafe(|| {
-            dem::scenario::Scenario::from_text(path, &text).map(|s| (dem::cli::check_report(&s), s.steps, s.dt))
+            dem::io::scenario::Scenario::from_text(path, &text).map(|s| (dem::app::check_report(&s), s.steps, s.dt))
         }));
         let outcome = outcome.unwrap_or_else(|_| panic!("panicked on:\n{text}"));
         match outcome {
@@ -174,13 +174,13 @@ proptest! {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join(format!("sweep-{:x}.toml", text.len() ^ (mutations[0].1 & 0xffff)));
         std::fs::write(&path, &text).unwrap();
-        let outcome = catch_unwind(AssertUnwindSafe(|| dem::sweep::load(&path).map(|s| s.scenarios.iter().map(|s| s.steps).max())));
+        let outcome = catch_unwind(AssertUnwindSafe(|| dem::experiments::sweep::load(&path).map(|s| s.scenarios.iter().map(|s| s.steps).max())));
         let outcome = outcome.unwrap_or_else(|_| panic!("panicked on:\n{text}"));
         match outcome {
             Ok(steps) => prop_assert!(steps.is_some_and(|s| s as f64 <= 1e12)),
             Err(e) => {
                 let m = format!("{e:#}");
-                prop_assert!(e.chain().any(|c| c.is::<dem::scenario::BadInput>()), "not bad input (exit 2): {m}");
+                prop_assert!(e.chain().any(|c| c.is::<dem::io::error::BadInput>()), "not bad input (exit 2): {m}");
                 prop_assert!(m.contains("fix:") && !long_number(&m), "refusal without a fix or with a long number: {m}");
             }
         }
@@ -189,13 +189,13 @@ proptest! {
 
 /// The restart file of a small frictional, cohesive world with walls, after some steps.
 fn restart_json() -> serde_json::Value {
-    let s = dem::scenario::Scenario::load(root().join("scenarios/cohesive-settling.toml")).unwrap();
+    let s = dem::io::scenario::Scenario::load(root().join("scenarios/cohesive-settling.toml")).unwrap();
     let mut w = s.world();
     w.run(200).unwrap();
     let dir = std::env::temp_dir().join(format!("dem-fuzz-restart-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("restart.json");
-    dem::restart::save(&w, &path).unwrap();
+    dem::io::restart::save(&w, &path).unwrap();
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
@@ -265,7 +265,7 @@ proptest! {
         let dir = std::env::temp_dir().join(format!("dem-fuzz-restart-{}", std::process::id()));
         let path = dir.join(format!("mutated-{}.json", mutations[0].0 % 997));
         std::fs::write(&path, v.to_string()).unwrap();
-        let outcome = catch_unwind(AssertUnwindSafe(|| match dem::restart::load(&path) {
+        let outcome = catch_unwind(AssertUnwindSafe(|| match dem::io::restart::load(&path) {
             Ok(mut w) => {
                 // A world it accepts steps (a blow-up is a diagnosis, not a panic).
                 let _ = w.run(20);
@@ -278,7 +278,7 @@ proptest! {
             Ok(()) => { RESTARTS[0].fetch_add(1, Ordering::Relaxed); }
             Err(e) => {
                 RESTARTS[1].fetch_add(1, Ordering::Relaxed);
-                prop_assert!(e.chain().any(|c| c.is::<dem::scenario::BadInput>()), "not bad input (exit 2): {e:#}");
+                prop_assert!(e.chain().any(|c| c.is::<dem::io::error::BadInput>()), "not bad input (exit 2): {e:#}");
             }
         }
         let n = RESTARTS[0].load(Ordering::Relaxed) + RESTARTS[1].load(Ordering::Relaxed);

@@ -6,8 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use dem::biaxial;
-use dem::scenario::{Scenario, ScenarioSpec};
+use dem::experiments::biaxial;
+use dem::io::scenario::{Scenario, ScenarioSpec};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
@@ -158,9 +158,9 @@ fn scratch(name: &str) -> PathBuf {
 
 /// The prepared packing as a restart file's text (every number in its exact form).
 fn prepared_state(s: &Scenario, dir: &Path) -> String {
-    let w = biaxial::prepared(s, dir, &dem::monitor::NEVER).unwrap();
+    let w = biaxial::prepared(s, dir, &dem::engine::diagnostics::NEVER).unwrap();
     let path = dir.join("state.json");
-    dem::restart::save(&w, &path).unwrap();
+    dem::io::restart::save(&w, &path).unwrap();
     std::fs::read_to_string(path).unwrap()
 }
 

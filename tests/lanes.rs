@@ -4,11 +4,11 @@
 //! the 16-byte contact history both loops store keeps every bit of the plain one.
 #![cfg(target_arch = "x86_64")]
 
-use dem::contact::{
+use dem::model::contact::{
     CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalForce, NormalLaw,
     TangentialHistory, TangentialLaw,
 };
-use dem::lanes::{M8, V8};
+use dem::simd::lanes::{M8, V8};
 use proptest::prelude::*;
 
 fn avx512() -> bool {
@@ -153,7 +153,7 @@ proptest! {
         xi in prop_oneof![-1e-4..1e-4f64, Just(0.0), Just(-0.0)],
         sliding in any::<bool>(),
     ) {
-        use dem::contact::{ContactHistory, PackedHistory};
+        use dem::model::contact::{ContactHistory, PackedHistory};
         let h = ContactHistory { delta_max, tangential: TangentialHistory { xi, sliding } };
         let back = PackedHistory::pack(h).unpack();
         prop_assert_eq!(back.delta_max.to_bits(), delta_max.to_bits());
@@ -170,8 +170,8 @@ proptest! {
     fn the_largest_force_of_a_block_is_the_same_in_every_encoding_and_ignores_nan(
         forces in prop::collection::vec((value(), value()), 0..40),
     ) {
-        use dem::block_pass::max_length2;
-        use dem::forces::Encoding;
+        use dem::engine::fast::encoding::max_length2;
+        use dem::engine::fast::encoding::Encoding;
         let forces: Vec<glam::DVec2> =
             forces.into_iter().map(|(x, y)| glam::DVec2::new(x, y)).collect();
         // What the sweep's bound needs: the largest |F|² that is not NaN (0 when none is).

@@ -3,16 +3,16 @@
 
 use std::collections::HashMap;
 
-use dem::forces::BLOCK;
-use dem::world::World;
+use dem::engine::blocks::BLOCK;
+use dem::engine::world::World;
 use dem::DVec2;
 
 /// A shaken 6000-disk packing (three blocks of the pair loop) with friction, so contacts have
 /// tangential springs and some slide.
 fn shaken() -> World {
-    use dem::bench::{bench_world, BenchLaw};
+    use dem::experiments::bench::{bench_world, BenchLaw};
     let mut w = bench_world(6000, BenchLaw::LudingFriction).expect("the benchmark world builds");
-    let mut rng = dem::scenario::generate::Rng::new(7);
+    let mut rng = dem::io::scenario::generate::Rng::new(7);
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.05;
     }
@@ -106,7 +106,7 @@ fn final_csv_lists_particles_by_id() {
     let mut w = shaken();
     w.reorder_along_space();
     let path = std::env::temp_dir().join(format!("dem-locality-{}-final.csv", std::process::id()));
-    dem::output::write_final(&path, &w).unwrap();
+    dem::io::output::write_final(&path, &w).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let pos = w.particles.by_id(&w.particles.pos);
     for (k, line) in text.lines().skip(1).enumerate() {

@@ -1,7 +1,7 @@
 //! Luding's hysteretic law, quasi-statically: branch logic (§2.2), plastic overlap, maximum
 //! attraction (§4.3), the δmax rewrite on the adhesive branch (§2.4).
 
-use dem::contact::{LudingNormal, NormalLaw};
+use dem::model::contact::{LudingNormal, NormalLaw};
 
 /// Quasi-static load to `dmax` then unload to zero, in `n` increments each way; returns the
 /// force samples on unloading `(δ, f)`.

@@ -1,7 +1,7 @@
 //! The cell-list neighbour search finds exactly the pairs a brute-force search finds, and the
 //! Verlet list never misses a contact.
 
-use dem::neighbours::{candidate_pairs, candidate_pairs_brute_force};
+use dem::engine::neighbours::{candidate_pairs, candidate_pairs_brute_force};
 use dem::DVec2;
 use proptest::prelude::*;
 
@@ -32,10 +32,10 @@ fn cell_lists_handle_a_sparse_far_flung_scene() {
 
 #[test]
 fn the_verlet_list_sees_every_contact_a_fresh_search_would() {
-    use dem::bench::{bench_world, BenchLaw};
+    use dem::experiments::bench::{bench_world, BenchLaw};
     let mut w = bench_world(1950, BenchLaw::LudingFriction).expect("the benchmark world builds");
     // Shake it: give every particle a random velocity so the list must be rebuilt.
-    let mut rng = dem::scenario::generate::Rng::new(5);
+    let mut rng = dem::io::scenario::generate::Rng::new(5);
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.5;
     }
@@ -63,10 +63,10 @@ fn the_verlet_list_sees_every_contact_a_fresh_search_would() {
 }
 
 /// A shaken 6000-disk packing (three blocks of the pair loop) with friction.
-fn shaken(seed: u64) -> dem::world::World {
-    use dem::bench::{bench_world, BenchLaw};
+fn shaken(seed: u64) -> dem::engine::world::World {
+    use dem::experiments::bench::{bench_world, BenchLaw};
     let mut w = bench_world(6000, BenchLaw::LudingFriction).expect("the benchmark world builds");
-    let mut rng = dem::scenario::generate::Rng::new(seed);
+    let mut rng = dem::io::scenario::generate::Rng::new(seed);
     for v in &mut w.particles.vel {
         *v = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 0.5;
     }
@@ -74,7 +74,7 @@ fn shaken(seed: u64) -> dem::world::World {
 }
 
 /// Every group of eight pairs that holds a history that is not zero is marked live.
-fn assert_live_groups_cover_the_history(w: &dem::world::World) {
+fn assert_live_groups_cover_the_history(w: &dem::engine::world::World) {
     let pl = &w.pairs;
     for b in 0..pl.block_start.len() - 1 {
         let own = &pl.history[pl.block_start[b]..pl.block_start[b + 1]];
@@ -119,7 +119,7 @@ fn a_rebuild_puts_each_blocks_touching_pairs_first_and_keeps_every_history() {
         let own = &pl.pairs[pl.block_start[b]..pl.block_start[b + 1]];
         assert!(own
             .iter()
-            .all(|&[i, _]| i as usize / dem::forces::BLOCK == b));
+            .all(|&[i, _]| i as usize / dem::engine::blocks::BLOCK == b));
         let first_apart = own.partition_point(touching);
         let (near, apart) = own.split_at(first_apart);
         assert!(
@@ -149,9 +149,8 @@ fn a_rebuild_puts_each_blocks_touching_pairs_first_and_keeps_every_history() {
 fn groups_of_pairs_apart_at_the_build_that_come_into_contact_are_marked_live() {
     // The pair loop reads a group's histories only where it is marked live; contacts that form
     // between two builds among pairs that were apart must mark their group. (The scalar loop
-    // marks every group it writes a history in, so the check is about the vector loop: it must
-    // not run while another test caps the pair loop.)
-    let _best_loop = crate::support::pair_loop_lock();
+    // marks every group it writes a history in, so the check is about the vector loop, which a
+    // world runs by default where the CPU has it.)
     let mut w = shaken(4);
     w.run(200).unwrap();
     w.rebuild_neighbours();

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use dem::record::{read_rrd, RrdSummary};
+use dem::watch::record::{read_rrd, RrdSummary};
 
 use crate::support::dem;
 
@@ -525,9 +525,9 @@ fn a_file_that_is_not_a_recording_is_refused_before_a_window_opens() {
     std::fs::write(&empty, "").unwrap();
     let toml = dir.join("scenario.rrd");
     std::fs::write(&toml, "title = \"x\"\n").unwrap();
-    let e = dem::ui::check_recording(&empty).unwrap_err();
+    let e = dem::viewer::window::check_recording(&empty).unwrap_err();
     assert!(format!("{e:#}").contains("is empty"), "{e:#}");
-    let e = dem::ui::check_recording(&toml).unwrap_err();
+    let e = dem::viewer::window::check_recording(&toml).unwrap_err();
     assert!(format!("{e:#}").contains("not a Rerun recording"), "{e:#}");
     // A real recording cut short (as by a kill) still opens.
     let path = box_scenario(&dir, "1e-3");
@@ -537,5 +537,5 @@ fn a_file_that_is_not_a_recording_is_refused_before_a_window_opens() {
     let bytes = std::fs::read(&rrd).unwrap();
     let cut = dir.join("cut.rrd");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    dem::ui::check_recording(&cut).unwrap();
+    dem::viewer::window::check_recording(&cut).unwrap();
 }

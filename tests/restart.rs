@@ -1,9 +1,9 @@
 //! Restart files: a run stopped and resumed continues bit-identically.
 
-use dem::bench::{bench_world, BenchLaw};
-use dem::scenario::generate::Rng;
-use dem::walls::{WallControl, WallLength};
-use dem::world::World;
+use dem::experiments::bench::{bench_world, BenchLaw};
+use dem::io::scenario::generate::Rng;
+use dem::model::walls::{WallControl, WallLength};
+use dem::engine::world::World;
 use dem::DVec2;
 
 /// The jammed benchmark packing, cohesive and frictional, with random velocities, a cosine
@@ -52,16 +52,16 @@ fn resumes_bit_identically(n: usize, name: &str) {
     whole.run(3000).unwrap();
     let mut first = scene(n);
     first.run(1500).unwrap();
-    if n > dem::forces::BLOCK {
+    if n > dem::engine::blocks::BLOCK {
         assert!(first.locality().reorders >= 1 && !first.particles.in_input_order());
     }
     let path = std::env::temp_dir().join(format!(
         "dem-restart-test-{}-{name}.json",
         std::process::id()
     ));
-    dem::restart::save(&first, &path).unwrap();
+    dem::io::restart::save(&first, &path).unwrap();
     drop(first);
-    let mut resumed = dem::restart::load(&path).unwrap();
+    let mut resumed = dem::io::restart::load(&path).unwrap();
     resumed.run(1500).unwrap();
     assert!(whole.contact_count() > 100 && whole.neighbour_builds > 1);
     let bits = crate::support::state_bits;

@@ -3,13 +3,14 @@
 
 use std::path::PathBuf;
 
-use dem::biaxial;
-use dem::contact::NormalModel;
-use dem::monitor::{Cadence, Context, Display, Level, Monitor};
-use dem::scenario::{ColourField, Scenario};
-use dem::session::{Command, Session};
-use dem::walls::WallControl;
-use dem::world::World;
+use dem::experiments::biaxial;
+use dem::model::contact::NormalModel;
+use dem::io::scenario::{Cadence, Display};
+use dem::watch::{Context, Level, Monitor};
+use dem::io::scenario::{ColourField, Scenario};
+use dem::viewer::session::{Command, Session};
+use dem::model::walls::WallControl;
+use dem::engine::world::World;
 
 use crate::support::state_bits;
 

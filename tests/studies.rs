@@ -1,12 +1,12 @@
 //! The accuracy and stability studies' claims: observed convergence orders and the measured
 //! stability limit of a contact oscillation against the bound 2(√(1+ζ²) − ζ)/ω0.
 
-use dem::study::{accuracy, stability};
+use dem::experiments::study::{accuracy, stability};
 
 #[test]
 fn the_measured_stability_limit_of_a_contact_oscillation_matches_the_bound() {
     for zeta in [0.0, 0.1, 0.5] {
-        let limit = stability::measured_limit(1e5, zeta, &dem::monitor::NEVER).unwrap();
+        let limit = stability::measured_limit(1e5, zeta, &dem::engine::diagnostics::NEVER).unwrap();
         assert!(
             (limit - 1.0).abs() < 0.05,
             "ζ = {zeta}: unstable above {limit:.4} of the bound"
@@ -43,7 +43,7 @@ fn every_scene_of_the_stability_suite_gives_its_expected_outcome() {
     for (file, expected) in stability::SUITE {
         let r = stability::run_scene(
             &std::path::Path::new("scenarios/stability").join(file),
-            &dem::monitor::NEVER,
+            &dem::engine::diagnostics::NEVER,
         )
         .unwrap();
         assert_eq!(r.outcome.kind(), expected, "{file}: {:?}", r.outcome);
@@ -60,7 +60,7 @@ fn every_scene_of_the_stability_suite_gives_its_expected_outcome() {
     // No damping for 10⁶ steps: the energy drifts by less than 0.1 %.
     let gas = stability::run_scene(
         std::path::Path::new("scenarios/stability/undamped-1e6.toml"),
-        &dem::monitor::NEVER,
+        &dem::engine::diagnostics::NEVER,
     )
     .unwrap();
     assert_eq!(gas.steps, 1_000_000);
@@ -72,7 +72,7 @@ fn every_scene_of_the_stability_suite_gives_its_expected_outcome() {
     // The dense packing at 0.9 of the pair bound was warned about before it blew up.
     let dense = stability::run_scene(
         std::path::Path::new("scenarios/stability/dense-dt-0.9.toml"),
-        &dem::monitor::NEVER,
+        &dem::engine::diagnostics::NEVER,
     )
     .unwrap();
     assert!(dense.warning.is_some() && dense.multi_contact_margin < 1.0);

@@ -1,21 +1,11 @@
 //! Small builders shared by the tests.
 
-use dem::contact::{
+use dem::model::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
 };
-use dem::walls::Wall;
-use dem::world::{Settings, World};
+use dem::model::walls::Wall;
+use dem::engine::world::{Settings, World};
 use dem::DVec2;
-
-/// Held by the tests that depend on which machine code runs the pair loop: the one that caps it
-/// ([`dem::forces::Encoding::limit`] is process-wide) and those that check what only the best
-/// loop does, which must not run while it is capped.
-pub static PAIR_LOOP: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// The lock of [`PAIR_LOOP`] (a test that failed while holding it does not poison the others).
-pub fn pair_loop_lock() -> std::sync::MutexGuard<'static, ()> {
-    PAIR_LOOP.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 pub fn linear(k: f64, gamma: f64) -> ContactLaw {
     ContactLaw {
@@ -64,7 +54,7 @@ pub fn settings(dt: f64) -> Settings {
 /// just out of contact.
 pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
     // The study's scene, with this file's overlap limit and suggested step.
-    let mut w = dem::study::accuracy::head_on(a, m, v0, law, dt);
+    let mut w = dem::experiments::study::accuracy::head_on(a, m, v0, law, dt);
     w.settings.max_overlap = settings(dt).max_overlap;
     w.settings.suggested_dt = settings(dt).suggested_dt;
     w

@@ -1,9 +1,9 @@
 //! Walls: the same contact law as a body of infinite mass, prescribed paths, stress control.
 
 use crate::support::*;
-use dem::particles::Particles;
-use dem::walls::{Wall, WallControl, WallLength};
-use dem::world::World;
+use dem::model::particles::Particles;
+use dem::model::walls::{Wall, WallControl, WallLength};
+use dem::engine::world::World;
 use dem::DVec2;
 
 #[test]
@@ -19,7 +19,7 @@ fn a_wall_collision_is_a_collision_with_reduced_mass_m() {
         1.0,
         m,
     );
-    let (tc_exact, e_exact) = dem::timestep::linear_collision(k, gamma, m).unwrap();
+    let (tc_exact, e_exact) = dem::model::timestep::linear_collision(k, gamma, m).unwrap();
     let mut s = settings(tc_exact / 20_000.0);
     s.skin = 0.5;
     let mut w = World::new(p, vec![floor(law)], law, s);

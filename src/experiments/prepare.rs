@@ -1,0 +1,135 @@
+//! Preparation: isotropic compression of a loose random packing by its walls, without friction
+//! or cohesion, until it is relaxed (the paper's §2.3).
+
+use std::sync::atomic::AtomicBool;
+
+use crate::engine::diagnostics::Diagnosis;
+use crate::watch::{self as monitor, Context, Level, Monitor, Phase};
+use crate::model::walls::{WallControl, WallLength};
+use crate::engine::world::World;
+
+/// Settings of an isotropic compression.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Compression {
+    /// External pressure p on the moving walls, N/m.
+    pub pressure: f64,
+    /// Mass of each moving wall, kg.
+    pub wall_mass: f64,
+    /// Damping of each moving wall once the pressure takes over, kg/s.
+    pub wall_damping: f64,
+    /// Stage 1: the right and top walls move in at this speed (m/s) until the area fraction
+    /// reaches `switch_fraction`; then stage 2 holds them at the pressure. 0 = no stage 1.
+    pub fast_speed: f64,
+    /// Area fraction at which stage 1 ends (well below jamming, ≈ 0.84 for these disks).
+    pub switch_fraction: f64,
+    /// Relaxed when (kinetic + rotational energy) < this × elastic energy. Default 1e-4.
+    pub kinetic_ratio: f64,
+    /// ... and both wall stresses and both normal components of the contact-averaged stress are
+    /// within this fraction of p. Default 1e-2.
+    pub stress_tolerance: f64,
+    /// Steps between checks of the criterion.
+    pub check_every: u64,
+    /// Give up after this many steps.
+    pub max_steps: u64,
+}
+
+/// Why a compression ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Relaxed {
+    /// Steps it took.
+    pub steps: u64,
+    /// Whether the relaxation criterion was met (false: `max_steps` reached).
+    pub converged: bool,
+    /// Kinetic / elastic energy at the end.
+    pub kinetic_ratio: f64,
+    /// True when the stop flag ended it before it relaxed (the walls are fixed where they are).
+    pub interrupted: bool,
+}
+
+/// Compresses a box whose walls are `left, right, bottom, top` (indices 0..4 in that order):
+/// left and bottom stay fixed, right and top are held at `c.pressure`. At the end all walls are
+/// fixed where they are. The contact law of `world` is used as it is: pass a frictionless,
+/// cohesionless law for the paper's preparation. `watch` sees the frames it asks for.
+pub fn compress_box(
+    world: &mut World,
+    c: &Compression,
+    watch: &mut dyn Monitor,
+    stop: &AtomicBool,
+) -> Result<Relaxed, Diagnosis> {
+    let context = Context {
+        phase: Phase::Preparation,
+        reference: None,
+    };
+    // Stage 1: close in fast through the dilute gas, where nothing resists.
+    let mut steps = 0;
+    if c.fast_speed > 0.0 {
+        let area = world.particles.total_area();
+        let fast = WallControl::Velocity {
+            velocity: c.fast_speed,
+        };
+        world.set_wall_control(1, fast.clone());
+        world.set_wall_control(3, fast);
+        let check = (c.check_every / 10).max(1);
+        while area / crate::measure::box_state::box_area(world) < c.switch_fraction && steps < c.max_steps {
+            if !monitor::run(world, check, watch, &context, stop)? {
+                return Ok(fixed(world, steps, f64::NAN, false, true));
+            }
+            steps += check;
+        }
+        world.walls[1].velocity = 0.0;
+        world.walls[3].velocity = 0.0;
+        watch.event(
+            world,
+            Level::Info,
+            &format!(
+                "preparation: area fraction {} reached, walls now held at p = {} N/m",
+                c.switch_fraction, c.pressure
+            ),
+        );
+    }
+    // Stage 2: the pressure takes over, the damping sets a gentle closing speed.
+    let stress = |length| WallControl::Stress {
+        pressure: c.pressure,
+        mass: c.wall_mass,
+        damping: c.wall_damping,
+        length,
+    };
+    world.set_wall_control(1, stress(WallLength::Between(2, 3)));
+    world.set_wall_control(3, stress(WallLength::Between(0, 1)));
+    let mut ratio;
+    let converged = loop {
+        if !monitor::run(world, c.check_every, watch, &context, stop)? {
+            return Ok(fixed(world, steps, f64::NAN, false, true));
+        }
+        steps += c.check_every;
+        let e = world.energies();
+        ratio = (e.kinetic + e.rotational) / e.elastic.max(f64::MIN_POSITIVE);
+        // Static equilibrium: the wall stresses equal p, and so does the stress averaged over
+        // the box from the contacts (which differs from the walls' while the packing breathes).
+        let b = crate::measure::box_state::measure_box(world);
+        let near = |v: f64| (v - c.pressure).abs() < c.stress_tolerance * c.pressure;
+        let ok_stress =
+            near(b.wall_xx) && near(b.wall_zz) && near(b.stress.xx) && near(b.stress.zz);
+        if ratio < c.kinetic_ratio && ok_stress {
+            break true;
+        }
+        if steps >= c.max_steps {
+            break false;
+        }
+    };
+    Ok(fixed(world, steps, ratio, converged, false))
+}
+
+/// Fixes every wall where it is and says how the compression ended.
+fn fixed(world: &mut World, steps: u64, ratio: f64, converged: bool, interrupted: bool) -> Relaxed {
+    for k in 0..world.walls.len() {
+        world.set_wall_control(k, WallControl::Fixed);
+        world.walls[k].velocity = 0.0;
+    }
+    Relaxed {
+        steps,
+        converged,
+        kinetic_ratio: ratio,
+        interrupted,
+    }
+}

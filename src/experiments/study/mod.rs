@@ -1,0 +1,214 @@
+//! Studies for users who must know what their settings buy: error against run time
+//! ([`accuracy`]) and the stability of stiff and extreme scenes ([`stability`]).
+
+pub mod accuracy;
+pub mod stability;
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+/// `dem study accuracy`: the analytic work-precision curves → OUT/accuracy.md, accuracy.json,
+/// accuracy.png (error against steps per contact) and work_precision.png (error against run
+/// time). Returns the markdown table.
+/// A set `stop` ends it early with the error [`crate::engine::diagnostics::Interrupted`].
+pub fn run_accuracy(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
+    // One study per folder at a time (what it writes is regenerated whole).
+    let _claim = crate::io::output::claim(out, crate::io::output::Start::Overwrite)?;
+    let curves = accuracy::analytic(&accuracy::RESOLUTIONS, stop)?;
+    let mut md = String::new();
+    writeln!(md, "| quantity | exact | observed order | error at 10 / 40 / 160 / 640 steps per contact | run time at 40 / 640 |")?;
+    writeln!(md, "|---|---|---|---|---|")?;
+    for c in &curves {
+        let at = |n: f64| c.points.iter().find(|p| p.steps_per_time == n);
+        let err = [10.0, 40.0, 160.0, 640.0]
+            .map(|n| at(n).map_or("–".into(), |p| format!("{:.1e}", p.error)))
+            .join(" / ");
+        let time = [40.0, 640.0]
+            .map(|n| at(n).map_or("–".into(), |p| format!("{:.0} µs", p.run_time * 1e6)))
+            .join(" / ");
+        writeln!(
+            md,
+            "| {} | {:.6e} | {:.2} | {err} | {time} |",
+            c.name, c.exact, c.order
+        )?;
+    }
+    std::fs::write(
+        out.join("accuracy.json"),
+        serde_json::to_string_pretty(&curves)?,
+    )?;
+    let by = |f: fn(&accuracy::Point) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
+        curves
+            .iter()
+            .map(|c| {
+                (
+                    format!("{} (order {:.2})", c.name, c.order),
+                    c.points.iter().map(|p| (f(p), p.error)).collect(),
+                )
+            })
+            .collect()
+    };
+    crate::io::plots::loglog(
+        &out.join("accuracy.png"),
+        "Relative error against the time step",
+        "steps per contact duration, t_c/Δt",
+        "relative error",
+        &by(|p| p.steps_per_time),
+    )?;
+    crate::io::plots::loglog(
+        &out.join("work_precision.png"),
+        "Work-precision: error against run time",
+        "run time (s)",
+        "relative error",
+        &by(|p| p.run_time),
+    )?;
+    md.push('\n');
+    md.push_str(&biaxial_study(out, stop)?);
+    std::fs::write(out.join("accuracy.md"), &md)?;
+    Ok(md)
+}
+
+/// The folder of the stability suite's scenes.
+pub const STABILITY_SCENES: &str = "scenarios/stability";
+
+/// The scenario of the biaxial part of the accuracy study.
+pub const STUDY_BIAXIAL: &str = "scenarios/study-biaxial.toml";
+
+/// Peak stress, friction angle and critical-state stress against Δt and T, relative to fine
+/// reference runs → OUT/biaxial.json, biaxial_dt.png, biaxial_period.png; the markdown table.
+fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
+    let base =
+        crate::io::scenario::Scenario::load(STUDY_BIAXIAL).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let b = base.spec.biaxial.as_ref().expect("a biaxial scenario");
+    let (dt0, t0) = (base.dt, b.period);
+    // The time step at a quasi-static period 4 T (reference Δt/2), then the period at the base
+    // Δt (reference 8 T).
+    let dts = [0.5 * dt0, dt0, 2.0 * dt0, 4.0 * dt0, 8.0 * dt0, 16.0 * dt0];
+    let periods = [8.0 * t0, 4.0 * t0, 2.0 * t0, t0, 0.5 * t0, 0.25 * t0];
+    let by_dt = accuracy::biaxial_cases(
+        &base,
+        &dts.map(|d| (d, 4.0 * t0)),
+        &out.join("biaxial-dt"),
+        stop,
+    )?;
+    let by_t = accuracy::biaxial_cases(
+        &base,
+        &periods.map(|t| (dt0, t)),
+        &out.join("biaxial-period"),
+        stop,
+    )?;
+    std::fs::write(
+        out.join("biaxial.json"),
+        serde_json::to_string_pretty(&(&by_dt, &by_t))?,
+    )?;
+    let mut md = String::new();
+    writeln!(
+        md,
+        "Biaxial test ({}), relative to the first row of each block:\n",
+        STUDY_BIAXIAL
+    )?;
+    writeln!(md, "| Δt (s) | T (s) | I | peak q (N/m) | Δ peak | φ_peak (°) | Δφ (°) | critical q (N/m) | Δ critical | run time (s) |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
+    let mut curves = Vec::new();
+    for (block, pts) in [("Δt", &by_dt), ("T", &by_t)] {
+        let r = &pts[0];
+        let mut peak = Vec::new();
+        let mut angle = Vec::new();
+        for p in pts.iter() {
+            let dq = (p.peak_deviator - r.peak_deviator) / r.peak_deviator;
+            let dphi = p.peak_angle - r.peak_angle;
+            let dc = (p.critical_deviator - r.critical_deviator) / r.critical_deviator;
+            writeln!(
+                md,
+                "| {:.1e} | {:.3} | {:.1e} | {:.2} | {:+.1} % | {:.2} | {:+.2} | {:.2} | {:+.1} % | {:.1} |",
+                p.dt, p.period, p.inertial_number, p.peak_deviator, 100.0 * dq, p.peak_angle, dphi, p.critical_deviator, 100.0 * dc, p.run_time
+            )?;
+            if !std::ptr::eq(p, r) {
+                let x = if block == "Δt" { p.dt } else { p.period };
+                peak.push((x, dq.abs().max(1e-6)));
+                angle.push((x, (dphi.abs() / r.peak_angle).max(1e-6)));
+            }
+        }
+        curves.push((block, peak, angle));
+    }
+    for (block, peak, angle) in curves {
+        let (file, x) = if block == "Δt" {
+            ("biaxial_dt.png", "time step Δt (s)")
+        } else {
+            ("biaxial_period.png", "loading period T (s)")
+        };
+        crate::io::plots::loglog(
+            &out.join(file),
+            &format!("Biaxial test: change against the reference, by {block}"),
+            x,
+            "relative change",
+            &[
+                ("peak deviator".into(), peak),
+                ("peak friction angle".into(), angle),
+            ],
+        )?;
+    }
+    Ok(md)
+}
+
+/// `dem study stability`: the measured limit of the pressed-disk oscillation for ζ = 0, 0.1,
+/// 0.5 against the bound → OUT/stability.md. Returns the table.
+/// A set `stop` ends it early with the error [`crate::engine::diagnostics::Interrupted`].
+pub fn run_stability(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
+    let _claim = crate::io::output::claim(out, crate::io::output::Start::Overwrite)?;
+    let mut md = String::new();
+    writeln!(
+        md,
+        "| ζ | bound ω0Δt = 2(√(1+ζ²) − ζ) | measured limit / bound |"
+    )?;
+    writeln!(md, "|---|---|---|")?;
+    for zeta in [0.0, 0.1, 0.3, 0.5, 1.0] {
+        let limit = stability::measured_limit(1e5, zeta, stop)?;
+        writeln!(
+            md,
+            "| {zeta} | {:.4} | {limit:.4} |",
+            2.0 * ((1.0f64 + zeta * zeta).sqrt() - zeta)
+        )?;
+    }
+    md.push('\n');
+    writeln!(md, "| scene | expected | outcome | steps | energy change beyond work | largest overlap / radius | Z_max | Δt_pair/(√Z_max Δt) | multi-contact warning |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
+    let mut results = Vec::new();
+    for (file, expected) in stability::SUITE {
+        let r = stability::run_scene(&Path::new(STABILITY_SCENES).join(file), stop)?;
+        let detail = match &r.outcome {
+            stability::Outcome::Stable => String::new(),
+            stability::Outcome::Refused(m) | stability::Outcome::Stopped(m) => {
+                format!(
+                    ": {}",
+                    m.lines()
+                        .next()
+                        .unwrap_or("")
+                        .split(": ")
+                        .skip(1)
+                        .collect::<Vec<_>>()
+                        .join(": ")
+                )
+            }
+        };
+        writeln!(
+            md,
+            "| `{file}` | {expected} | **{}**{} | {} | {:+.1e} | {:.3} | {} | {:.2} | {} |",
+            r.outcome.kind(),
+            detail,
+            r.steps,
+            r.energy_change,
+            r.max_overlap,
+            r.max_coordination,
+            r.multi_contact_margin,
+            if r.warning.is_some() { "yes" } else { "–" }
+        )?;
+        results.push(r);
+    }
+    std::fs::write(
+        out.join("stability.json"),
+        serde_json::to_string_pretty(&results)?,
+    )?;
+    std::fs::write(out.join("stability.md"), &md)?;
+    Ok(md)
+}

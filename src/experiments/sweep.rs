@@ -1,0 +1,386 @@
+//! Sweeps: many biaxial runs that differ in p, μ, kc (or the loading period), run in parallel
+//! (rayon across runs), optionally one share at a time (`--shard K/N`) for batch systems, then
+//! fitted: Mohr circles at peak, the flow function, macroscopic friction angle and cohesion.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use anyhow::Context;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::measure::analysis::{self, Fits, Group, Summary};
+use crate::experiments::biaxial;
+use crate::model::contact::NormalModel;
+use crate::io::error::BadInput;
+use crate::io::scenario::{Scenario, ScenarioSpec};
+use crate::model::units::short_numbers;
+
+/// A sweep file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Free text.
+    #[serde(default)]
+    pub title: String,
+    /// The biaxial scenario the runs modify, relative to the sweep file.
+    pub base: PathBuf,
+    /// The runs.
+    #[serde(rename = "run")]
+    pub runs: Vec<RunSpec>,
+}
+
+/// One run: a name (its folder) and what differs from the base.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Folder name, unique in the sweep.
+    pub name: String,
+    /// Side pressure p, N/m.
+    pub pressure: Option<f64>,
+    /// Friction μ (μs = μd).
+    pub mu: Option<f64>,
+    /// Cohesive stiffness kc, N/m.
+    pub kc: Option<f64>,
+    /// Loading period T, s.
+    pub period: Option<f64>,
+    /// Final vertical strain.
+    pub final_strain: Option<f64>,
+    /// Seed of the particle placement.
+    pub seed: Option<u64>,
+}
+
+/// A loaded sweep: its runs as checked scenarios.
+pub struct Sweep {
+    /// The sweep file.
+    pub path: PathBuf,
+    /// Parsed file.
+    pub spec: SweepSpec,
+    /// One scenario per run, in file order.
+    pub scenarios: Vec<Scenario>,
+}
+
+/// Reads a sweep file and checks every run's scenario.
+pub fn load(path: &Path) -> anyhow::Result<Sweep> {
+    // Every error here is the sweep file's (or its base's): bad input.
+    read(path).map_err(|e| BadInput(format!("{e:#}")).into())
+}
+
+/// `path:line: message` of a TOML error (the line of its span, when it has one).
+fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
+    match e.span() {
+        Some(span) => {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            format!("{}:{line}: {}", path.display(), short_numbers(e.message()))
+        }
+        None => format!("{}: {}", path.display(), short_numbers(e.message())),
+    }
+}
+
+fn read(path: &Path) -> anyhow::Result<Sweep> {
+    let text = crate::io::output::read_input(path, "sweep file")?;
+    let spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", toml_error(path, &text, &e)))?;
+    anyhow::ensure!(
+        !spec.runs.is_empty(),
+        "{}: no [[run]] tables: nothing to sweep\n  fix: add [[run]] tables, each with a name and any of pressure, mu, kc, period, final_strain, seed",
+        path.display()
+    );
+    let base = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
+    let base_text = crate::io::output::read_input(&base, "scenario file")
+        .with_context(|| format!("{}: field `base`", path.display()))?;
+    let base_spec: ScenarioSpec = toml::from_str(&base_text)
+        .map_err(|e| anyhow::anyhow!("{}", toml_error(&base, &base_text, &e)))?;
+    anyhow::ensure!(
+        base_spec.biaxial.is_some(),
+        "{}: base {} has no [biaxial] section\n  fix: a sweep varies a biaxial test",
+        path.display(),
+        base.display()
+    );
+    let err = |field: &str, problem: String, fix: &str| {
+        let line =
+            crate::io::scenario::line_of(&text, field).map_or(String::new(), |l| format!(":{l}"));
+        anyhow::anyhow!(
+            "{}{line}: field `{field}`: {problem}\n  fix: {fix}",
+            path.display()
+        )
+    };
+    let mut scenarios = Vec::new();
+    for (k, run) in spec.runs.iter().enumerate() {
+        let field = format!("run[{k}].name");
+        if let Some(problem) = bad_run_name(&run.name) {
+            return Err(err(&field, format!("name = \"{}\" {problem}", run.name), "name each run with a plain folder name: letters, digits, - _ . (e.g. \"p100\"), at most 64 characters"));
+        }
+        if spec.runs[..k].iter().any(|o| o.name == run.name) {
+            return Err(err(
+                &field,
+                format!("two runs are named \"{}\"", run.name),
+                "give each run its own name (it is the run's folder)",
+            ));
+        }
+        let mut s = base_spec.clone();
+        apply(&mut s, run);
+        let scenario = Scenario::from_spec(&base, &base_text, s).map_err(|e| {
+            // A value the run sets is the run's: its line in the sweep file.
+            let key = RUN_KEYS
+                .iter()
+                .find(|(_, f)| *f == e.field)
+                .map(|(k, _)| *k);
+            match key
+                .filter(|key| crate::io::scenario::line_of(&text, &format!("run[{k}].{key}")).is_some())
+            {
+                Some(key) => err(&format!("run[{k}].{key}"), e.problem.clone(), &e.fix),
+                None => anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()),
+            }
+        })?;
+        scenarios.push(scenario);
+    }
+    Ok(Sweep {
+        path: path.to_path_buf(),
+        spec,
+        scenarios,
+    })
+}
+
+/// The files and folders a sweep writes into its `--out` beside the runs' folders.
+pub const SWEEP_OUTPUTS: [&str; 6] = [
+    "fits.json",
+    "stress_strain.png",
+    "volume_strain.png",
+    "mohr.png",
+    "cohesion.png",
+    "preparations",
+];
+
+/// A run's key in a sweep file and the scenario field it sets.
+const RUN_KEYS: [(&str, &str); 6] = [
+    ("pressure", "biaxial.pressure"),
+    ("period", "biaxial.period"),
+    ("final_strain", "biaxial.final_strain"),
+    ("mu", "contact.mu"),
+    ("kc", "contact.kc"),
+    ("seed", "particles.generate.seed"),
+];
+
+/// Why `name` cannot be a run's folder inside the sweep's `--out`, if it cannot: a run named `..`
+/// had written into the parent of `--out`, one named `fits.json` failed only after it had run.
+fn bad_run_name(name: &str) -> Option<&'static str> {
+    if name.is_empty() || name.len() > 64 {
+        return Some("must have 1 to 64 characters");
+    }
+    if !name
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    {
+        return Some("has characters other than letters, digits, - _ . (it is a folder name)");
+    }
+    if name.starts_with('.') {
+        return Some("starts with a dot (`.`, `..` and hidden folders are not run folders)");
+    }
+    if SWEEP_OUTPUTS.iter().any(|o| o.eq_ignore_ascii_case(name)) {
+        return Some("is the name of one of the sweep's own outputs");
+    }
+    None
+}
+
+fn apply(s: &mut ScenarioSpec, run: &RunSpec) {
+    let b = s.biaxial.as_mut().expect("checked");
+    if let Some(p) = run.pressure {
+        b.pressure = p;
+    }
+    if let Some(t) = run.period {
+        b.period = t;
+    }
+    if let Some(e) = run.final_strain {
+        b.final_strain = e;
+    }
+    if let Some(mu) = run.mu {
+        s.contact.mu = Some(mu);
+        s.contact.mu_s = None;
+        s.contact.mu_d = None;
+        if mu > 0.0 && s.contact.kt.is_none() {
+            s.contact.kt = s.contact.k2.map(|k2| 0.2 * k2);
+        }
+    }
+    if let Some(kc) = run.kc {
+        s.contact.kc = Some(kc);
+    }
+    if let (Some(seed), Some(g)) = (run.seed, s.particles.generate.as_mut()) {
+        g.seed = seed;
+    }
+}
+
+/// Which runs a shard `k/n` (1-based k) takes: every n-th, starting at k − 1.
+pub fn shard_members(count: usize, shard: Option<(usize, usize)>) -> Vec<usize> {
+    match shard {
+        None => (0..count).collect(),
+        Some((k, n)) => (0..count).filter(|i| i % n == k - 1).collect(),
+    }
+}
+
+/// Parses `K/N`.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (k, n) = s.split_once('/').ok_or("--shard takes K/N, e.g. 1/4")?;
+    let (k, n): (usize, usize) = (
+        k.parse().map_err(|_| "K is not a number")?,
+        n.parse().map_err(|_| "N is not a number")?,
+    );
+    if n == 0 || k == 0 || k > n {
+        return Err(format!("--shard {k}/{n}: need 1 ≤ K ≤ N"));
+    }
+    Ok((k, n))
+}
+
+/// What a sweep call did.
+pub struct Report {
+    /// Runs finished by this call.
+    pub ran: Vec<String>,
+    /// Runs already done before.
+    pub skipped: Vec<String>,
+    /// Runs of the sweep still missing (other shards).
+    pub missing: Vec<String>,
+    /// The fits, when every run is done.
+    pub fits: Option<Fits>,
+}
+
+/// Runs the pending runs of the shard into `out/<name>/`, then fits when all runs are done.
+/// Preparations are cached in `cache` (default `out/preparations`).
+pub fn run(
+    sweep: &Sweep,
+    out: &Path,
+    cache: Option<&Path>,
+    shard: Option<(usize, usize)>,
+    stop: &AtomicBool,
+) -> anyhow::Result<Report> {
+    let cache = cache
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| out.join("preparations"));
+    // The folders first: a sweep that cannot write its results must not compute them first.
+    crate::io::output::create_out(out)?;
+    crate::io::output::check_writable_dir(&cache, "the preparation cache")?;
+    let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
+    let done = |k: usize| read_summary(&out.join(names[k])).is_ok();
+    let members = shard_members(names.len(), shard);
+    let (pending, skipped): (Vec<usize>, Vec<usize>) = members.iter().partition(|&&k| !done(k));
+    // Each pending run's folder is this call's until it ends (a shard or a second sweep that
+    // reaches for it is refused); what an interrupted run left there is replaced.
+    let _claims = pending
+        .iter()
+        .map(|&k| crate::io::output::claim(&out.join(names[k]), crate::io::output::Start::Overwrite))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    // 1. Preparations, one per distinct key, in parallel.
+    let mut keys: Vec<(String, usize)> = pending
+        .iter()
+        .map(|&k| (biaxial::preparation_key(&sweep.scenarios[k]), k))
+        .collect();
+    keys.sort();
+    keys.dedup_by(|a, b| a.0 == b.0);
+    keys.par_iter()
+        .try_for_each(|&(_, k)| biaxial::prepared(&sweep.scenarios[k], &cache, stop).map(|_| ()))?;
+    // 2. Loadings, in parallel.
+    let results: Vec<anyhow::Result<(usize, biaxial::End)>> = pending
+        .par_iter()
+        .map(|&k| {
+            Ok((
+                k,
+                biaxial::run(
+                    &sweep.scenarios[k],
+                    &out.join(names[k]),
+                    &cache,
+                    None,
+                    stop,
+                    false,
+                )?,
+            ))
+        })
+        .collect();
+    let mut ran = Vec::new();
+    for r in results {
+        let (k, end) = r?;
+        match end {
+            biaxial::End::Done(_) => ran.push(names[k].to_string()),
+            // Exit 130: the runs done are kept, the same command finishes the sweep.
+            biaxial::End::Interrupted => {
+                return Err(
+                    anyhow::Error::new(crate::engine::diagnostics::Interrupted).context(format!(
+                    "interrupted during run \"{}\"; run the same command again to finish the sweep",
+                    names[k]
+                )),
+                )
+            }
+            biaxial::End::BlewUp(d) => anyhow::bail!("run \"{}\" blew up: {d}", names[k]),
+        }
+    }
+    let missing: Vec<String> = (0..names.len())
+        .filter(|&k| !done(k))
+        .map(|k| names[k].to_string())
+        .collect();
+    let fits = if missing.is_empty() {
+        Some(fit(sweep, out)?)
+    } else {
+        None
+    };
+    Ok(Report {
+        ran,
+        skipped: skipped.iter().map(|&k| names[k].to_string()).collect(),
+        missing,
+        fits,
+    })
+}
+
+/// The summary of the finished run in `dir` (an error naming the file when it is missing or
+/// damaged: such a run is not done, and runs again).
+fn read_summary(dir: &Path) -> anyhow::Result<Summary> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is damaged (a run cut short while writing it?): run the sweep again to redo that run",
+            path.display()
+        )
+    })
+}
+
+/// Reads every run's summary and fits the (μ, kc) groups; writes `fits.json` and the plots.
+pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
+    let mut runs = Vec::new();
+    for r in &sweep.spec.runs {
+        runs.push((r.name.clone(), read_summary(&out.join(&r.name))?));
+    }
+    let mut groups: Vec<Group> = Vec::new();
+    let mut keys: Vec<(f64, f64)> = runs.iter().map(|(_, s)| (s.mu, s.kc)).collect();
+    keys.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    keys.dedup();
+    for (mu, kc) in keys {
+        let circles: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|(_, s)| s.mu == mu && s.kc == kc)
+            .map(|(_, s)| (s.peak_sigma_xx, s.peak_sigma_zz))
+            .collect();
+        if let Some(fit) = analysis::mohr_coulomb(&circles) {
+            let k2 = sweep
+                .scenarios
+                .iter()
+                .map(|s| match s.law.normal {
+                    NormalModel::Luding(l) => l.k2,
+                    NormalModel::Linear(l) => l.k,
+                })
+                .next()
+                .unwrap_or(1.0);
+            groups.push(Group {
+                mu,
+                kc,
+                kc_over_k2: kc / k2,
+                fit,
+            });
+        }
+    }
+    let fits = Fits {
+        title: sweep.spec.title.clone(),
+        runs,
+        groups,
+    };
+    std::fs::write(out.join("fits.json"), serde_json::to_string_pretty(&fits)?)?;
+    crate::experiments::sweep_figures::sweep_plots(out, &fits)?;
+    Ok(fits)
+}

@@ -1,0 +1,228 @@
+//! Analysis of biaxial runs: per-run material parameters (`summary.json`) and the
+//! Mohr–Coulomb fit over a pressure sweep.
+//!
+//! Strain axis: `e = −ε_zz`, the vertical compression (positive), as on the paper's figures.
+//! Slopes of ε_v are d ε_v / d e, so the paper's "initial slope −0.59" and "dilatancy slope
+//! +0.4" are read directly. With ε_v ≈ ε_xx + ε_zz and ν_2D = −dε_xx/dε_zz, the initial slope is
+//! ν_2D − 1, so ν_2D = 1 + slope (contact-model.md §5.3).
+
+use serde::{Deserialize, Serialize};
+
+/// One output row of a biaxial run (the columns of its `series.csv`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// Simulation time since the start of loading, s.
+    pub time: f64,
+    /// ε_zz = (z − z0)/z0 (negative in compression).
+    pub strain_zz: f64,
+    /// ε_xx = (x − x0)/x0.
+    pub strain_xx: f64,
+    /// ε_v = (V − V0)/V0.
+    pub strain_v: f64,
+    /// σxx from the right wall, N/m.
+    pub sigma_xx_wall: f64,
+    /// σzz from the top wall, N/m.
+    pub sigma_zz_wall: f64,
+    /// σxx averaged over the box from contacts and velocities, N/m.
+    pub sigma_xx: f64,
+    /// σzz averaged, N/m.
+    pub sigma_zz: f64,
+    /// σxz averaged, N/m.
+    pub sigma_xz: f64,
+}
+
+/// Least-squares line y = a + b x through the points; `None` with fewer than two distinct x.
+pub fn fit_line(points: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let n = points.len() as f64;
+    if points.len() < 2 {
+        return None;
+    }
+    let mx = points.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = points.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let b = sxy / sxx;
+    Some((my - b * mx, b))
+}
+
+/// The per-run material parameters of a biaxial test.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Side pressure p, N/m.
+    pub pressure: f64,
+    /// Friction coefficient μs (= μd unless given apart).
+    pub mu: f64,
+    /// Cohesive stiffness kc, N/m.
+    pub kc: f64,
+    /// kc / k2.
+    pub kc_over_k2: f64,
+    /// Area fraction after preparation.
+    pub area_fraction_prepared: f64,
+    /// Peak of σzz − σxx (wall stresses), N/m.
+    pub peak_deviator: f64,
+    /// Vertical compression e = −ε_zz at the peak.
+    pub peak_strain: f64,
+    /// σzz and σxx (walls) at the peak, N/m: the right- and left-most points of the Mohr circle.
+    pub peak_sigma_zz: f64,
+    /// σxx at the peak, N/m.
+    pub peak_sigma_xx: f64,
+    /// Critical-state σzz − σxx: mean over the last quarter of the strain range, N/m.
+    pub critical_deviator: f64,
+    /// Standard deviation of σzz − σxx over that range, N/m.
+    pub critical_deviator_std: f64,
+    /// Initial slope dε_v/de over e ≤ `initial_window` (paper: −0.59).
+    pub initial_volumetric_slope: f64,
+    /// Poisson ratio ν_2D = 1 + initial slope.
+    pub poisson_ratio: f64,
+    /// Dilatancy slope dε_v/de, fitted from the minimum of ε_v over `dilatancy_window` of strain
+    /// (paper: about +0.4, +0.2, up to +0.8).
+    pub dilatancy_slope: f64,
+    /// Compression e at the minimum of ε_v.
+    pub strain_at_min_volume: f64,
+    /// Initial slope d(σzz − σxx)/de over e ≤ `initial_window`, N/m (2D Young-type modulus).
+    pub initial_modulus: f64,
+    /// Initial bulk modulus dp/d(−ε_v), p = (σzz + σxx)/2, over the same window, N/m.
+    pub bulk_modulus: f64,
+    /// Strain window of the initial slopes.
+    pub initial_window: f64,
+    /// Strain window of the dilatancy fit.
+    pub dilatancy_window: f64,
+    /// Peak inertial number of the loading, I = ε̇_max d √(ρ/p).
+    pub inertial_number: f64,
+    /// Largest γ_w ẋ/(p z) during loading: the share of σxx that is the right wall's damping
+    /// force rather than the packing's response to p.
+    pub side_wall_damping_bias: f64,
+}
+
+/// Window of the initial slopes (0.15 % compression): the tangent at the origin. The minimum
+/// of ε_v comes at ≈ 0.5 % with friction, so a wider window would mix in the turn to dilatancy.
+pub const INITIAL_WINDOW: f64 = 0.0015;
+/// Window of the dilatancy fit (4 % compression after the minimum of ε_v).
+pub const DILATANCY_WINDOW: f64 = 0.04;
+
+/// Computes the strain-derived parts of a [`Summary`] from the rows; the caller fills in the
+/// parameters (pressure, μ, kc, …).
+pub fn summarize(rows: &[Row]) -> Summary {
+    let e = |r: &Row| -r.strain_zz;
+    let dev = |r: &Row| r.sigma_zz_wall - r.sigma_xx_wall;
+    let mut s = Summary {
+        initial_window: INITIAL_WINDOW,
+        dilatancy_window: DILATANCY_WINDOW,
+        ..Default::default()
+    };
+    if rows.is_empty() {
+        return s;
+    }
+    let peak = rows
+        .iter()
+        .max_by(|a, b| dev(a).total_cmp(&dev(b)))
+        .unwrap();
+    s.peak_deviator = dev(peak);
+    s.peak_strain = e(peak);
+    s.peak_sigma_zz = peak.sigma_zz_wall;
+    s.peak_sigma_xx = peak.sigma_xx_wall;
+    let e_end = rows.iter().map(e).fold(0.0, f64::max);
+    let late: Vec<f64> = rows
+        .iter()
+        .filter(|r| e(r) >= 0.75 * e_end)
+        .map(dev)
+        .collect();
+    if !late.is_empty() {
+        let m = late.iter().sum::<f64>() / late.len() as f64;
+        s.critical_deviator = m;
+        s.critical_deviator_std =
+            (late.iter().map(|v| (v - m).powi(2)).sum::<f64>() / late.len() as f64).sqrt();
+    }
+    let initial: Vec<&Row> = rows.iter().filter(|r| e(r) <= INITIAL_WINDOW).collect();
+    let pts = |f: &dyn Fn(&Row) -> (f64, f64)| initial.iter().map(|r| f(r)).collect::<Vec<_>>();
+    if let Some((_, b)) = fit_line(&pts(&|r| (e(r), r.strain_v))) {
+        s.initial_volumetric_slope = b;
+        s.poisson_ratio = 1.0 + b;
+    }
+    if let Some((_, b)) = fit_line(&pts(&|r| (e(r), dev(r)))) {
+        s.initial_modulus = b;
+    }
+    if let Some((_, b)) = fit_line(&pts(&|r| {
+        (-r.strain_v, 0.5 * (r.sigma_zz_wall + r.sigma_xx_wall))
+    })) {
+        s.bulk_modulus = b;
+    }
+    let min = rows
+        .iter()
+        .min_by(|a, b| a.strain_v.total_cmp(&b.strain_v))
+        .unwrap();
+    s.strain_at_min_volume = e(min);
+    let dil: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| e(r) >= e(min) && e(r) <= e(min) + DILATANCY_WINDOW)
+        .map(|r| (e(r), r.strain_v))
+        .collect();
+    if let Some((_, b)) = fit_line(&dil) {
+        s.dilatancy_slope = b;
+    }
+    s
+}
+
+/// A Mohr–Coulomb fit of peak states: the tangent to the Mohr circles with σ_max = σzz and
+/// σ_min = σxx at peak. In p–q form q = (σ1 − σ2)/2 = p sin φ + c cos φ (p = (σ1 + σ2)/2);
+/// a least-squares line through the (p, q) of the circles gives sin φ and c cos φ. The
+/// τ–σ tangent then has slope **tan φ** (the paper's "slope 0.588" is tan φ = tan 30.5°) and
+/// intercept c, the macroscopic cohesion.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MohrCoulomb {
+    /// Macroscopic friction angle φ, degrees.
+    pub friction_angle_deg: f64,
+    /// tan φ: the slope of the flow function (τ–σ tangent).
+    pub slope_tan_phi: f64,
+    /// sin φ: the slope in the p–q plane.
+    pub sin_phi: f64,
+    /// Macroscopic cohesion c, N/m (τ at σ = 0 on the tangent).
+    pub cohesion: f64,
+    /// Circles used: (σ_min, σ_max), N/m.
+    pub circles: Vec<(f64, f64)>,
+}
+
+/// Fits the tangent to circles `(σ_min, σ_max)`; `None` with fewer than two circles.
+pub fn mohr_coulomb(circles: &[(f64, f64)]) -> Option<MohrCoulomb> {
+    let pq: Vec<(f64, f64)> = circles
+        .iter()
+        .map(|&(lo, hi)| (0.5 * (lo + hi), 0.5 * (hi - lo)))
+        .collect();
+    let (a, sin_phi) = fit_line(&pq)?;
+    let sin_phi = sin_phi.clamp(-0.999_999, 0.999_999);
+    let phi = sin_phi.asin();
+    Some(MohrCoulomb {
+        friction_angle_deg: phi.to_degrees(),
+        slope_tan_phi: phi.tan(),
+        sin_phi,
+        cohesion: a / phi.cos(),
+        circles: circles.to_vec(),
+    })
+}
+
+/// The fits of a finished sweep (`fits.json`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Fits {
+    /// Sweep title.
+    pub title: String,
+    /// Every run's summary, with its name.
+    pub runs: Vec<(String, Summary)>,
+    /// One Mohr–Coulomb fit per (μ, kc) group with at least two pressures.
+    pub groups: Vec<Group>,
+}
+
+/// Runs that share μ and kc, fitted over their pressures.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Group {
+    /// Friction μ.
+    pub mu: f64,
+    /// kc, N/m.
+    pub kc: f64,
+    /// kc / k2.
+    pub kc_over_k2: f64,
+    /// The fit (slope tan φ, angle, cohesion).
+    pub fit: MohrCoulomb,
+}

@@ -1,0 +1,7 @@
+//! What is measured of a box of disks: wall and contact stresses, strains, area fraction
+//! ([`box_state`]), local kinematic fields ([`fields`]), and the material parameters of a biaxial
+//! test with their fits ([`analysis`]).
+
+pub mod analysis;
+pub mod box_state;
+pub mod fields;

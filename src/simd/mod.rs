@@ -1,0 +1,3 @@
+//! Eight f64 lanes in a vector register ([`lanes`]).
+
+pub mod lanes;
