@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use dem::experiments::biaxial;
-use dem::measure::box_state::measure_box;
 use dem::io::scenario::Scenario;
+use dem::measure::box_state::measure_box;
 use dem::DVec2;
 
 fn data(name: &str) -> PathBuf {
@@ -26,7 +26,7 @@ fn scratch(name: &str) -> PathBuf {
 fn contact_stress_equals_wall_stress_in_a_relaxed_packing() {
     let s = Scenario::load(data("small-biaxial.toml")).unwrap();
     let w = biaxial::prepared(&s, &scratch("relaxed"), &dem::engine::diagnostics::NEVER).unwrap();
-    let b = measure_box(&w);
+    let b = measure_box(&w, dem::model::walls::BoxWalls::default());
     // Relaxed to KE < 1e-2 E_el: the dynamic remainder is a fraction of a percent.
     assert!(
         (b.stress.xx - b.wall_xx).abs() < 0.02 * b.wall_xx,
@@ -57,7 +57,8 @@ fn the_virial_of_a_packing_at_rest_under_gravity_equals_weight_times_height_of_t
     // Settle the prepared packing under gravity with the lid lifted off: V·σzz = W·z_cm
     // (the floor at z = 0 carries the weight; contact-model.md §5.2).
     let s = Scenario::load(data("small-biaxial.toml")).unwrap();
-    let mut w = biaxial::prepared(&s, &scratch("virial"), &dem::engine::diagnostics::NEVER).unwrap();
+    let mut w =
+        biaxial::prepared(&s, &scratch("virial"), &dem::engine::diagnostics::NEVER).unwrap();
     let g = 9.81 * 50.0; // a strong gravity settles it quickly
     w.settings.gravity = DVec2::new(0.0, -g);
     w.walls[3].offset -= 0.02; // lift the lid, and keep it there
@@ -75,7 +76,7 @@ fn the_virial_of_a_packing_at_rest_under_gravity_equals_weight_times_height_of_t
             break;
         }
     }
-    let b = measure_box(&w);
+    let b = measure_box(&w, dem::model::walls::BoxWalls::default());
     let p = &w.particles;
     let weight = p.total_mass() * g;
     let z_cm = (0..p.len()).map(|i| p.mass[i] * p.pos[i].y).sum::<f64>() / p.total_mass();
@@ -129,7 +130,8 @@ fn a_small_biaxial_test_runs_from_preparation_to_summary() {
     );
     // The right wall holds the side pressure through the loading (within the dynamic error of a
     // fast, small test).
-    let rows = dem::io::plots::read_columns(&out.join("run/series.csv"), &["sigma_xx_wall"]).unwrap();
+    let rows =
+        dem::io::plots::read_columns(&out.join("run/series.csv"), &["sigma_xx_wall"]).unwrap();
     let mean = rows[0].iter().sum::<f64>() / rows[0].len() as f64;
     assert!(
         (mean - 100.0).abs() < 10.0,

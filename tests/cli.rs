@@ -333,8 +333,9 @@ fn the_packing_written_for_lammps_is_the_packing_the_bench_steps() {
             [v[0], v[1], v[2], v[3]].map(f64::to_bits)
         })
         .collect();
-    let w = dem::experiments::bench::bench_world(n, dem::experiments::bench::BenchLaw::LudingFriction)
-        .expect("the benchmark world builds");
+    let w =
+        dem::experiments::bench::bench_world(n, dem::experiments::bench::BenchLaw::LudingFriction)
+            .expect("the benchmark world builds");
     let p = &w.particles;
     let mut stepped: Vec<[u64; 4]> = (0..p.len())
         .map(|i| [p.pos[i].x, p.pos[i].y, p.radius[i], p.mass[i]].map(f64::to_bits))
@@ -388,7 +389,8 @@ fn a_bench_of_no_disks_is_refused_and_a_few_disks_are_timed() {
     );
     for n in [8, 33] {
         let (p, size) =
-            dem::experiments::bench::jammed_packing(n, 1, &dem::engine::diagnostics::NEVER).expect("a few disks pack");
+            dem::experiments::bench::jammed_packing(n, 1, &dem::engine::diagnostics::NEVER)
+                .expect("a few disks pack");
         assert_eq!(p.len(), n);
         // Pressed against the walls at 100 N/m a disk overlaps them by about 4 µm (0.2 N on
         // k1 = 5e4 N/m), under 1 % of the smallest radius: 5 % of its radius is room enough.

@@ -1,10 +1,10 @@
 //! Same scenario, same results, bit for bit, whatever the number of threads.
 
+use dem::engine::world::{Settings, World};
+use dem::io::scenario::generate::{random_disks, Rng};
 use dem::model::contact::{ContactLaw, CoulombFriction, FrictionLoad, LudingNormal, NormalModel};
 use dem::model::particles::Particles;
-use dem::io::scenario::generate::{random_disks, Rng};
 use dem::model::walls::{Wall, WallControl, WallLength};
-use dem::engine::world::{Settings, World};
 use dem::DVec2;
 
 /// 12 000 disks (enough that every parallel loop splits), Luding with cohesion and friction,
@@ -137,8 +137,8 @@ fn every_encoding_of_the_pair_loop_and_the_kick_gives_bit_identical_results() {
     // their order (no fused multiply-adds: one in the AVX-512 drift fails this test), so
     // machines with and without them follow the same trajectories. Each law takes its own
     // path through the vector loop (branch-free forms, or lane by lane for φf and kt = 0).
-    use dem::model::contact::LinearNormal;
     use dem::engine::fast::encoding::Encoding;
+    use dem::model::contact::LinearNormal;
     let friction = crate::support::coulomb(2e4, 0.5, 0.4);
     let luding = LudingNormal::new(5e4, 1e5, 2e4, 0.1, None);
     let laws = [
@@ -217,8 +217,11 @@ fn a_world_of_many_blocks_without_walls_or_gravity_keeps_its_momentum() {
     // momentum, which only rounding may change here (checked: dropping one share per source
     // block and target changes it by 5 % of Σ m|v|).
     // A jammed packing of six blocks set free: it expands and its disks collide.
-    let mut w = dem::experiments::bench::bench_world(12_000, dem::experiments::bench::BenchLaw::LudingFriction)
-        .expect("the benchmark world builds");
+    let mut w = dem::experiments::bench::bench_world(
+        12_000,
+        dem::experiments::bench::BenchLaw::LudingFriction,
+    )
+    .expect("the benchmark world builds");
     w.walls.clear();
     w.settings.gravity = DVec2::ZERO;
     let mut rng = Rng::new(8);
@@ -255,8 +258,11 @@ fn shares_from_several_blocks_reach_their_particle_in_one_order_swept_or_not() {
     // comes, while other blocks are still in their pair loops) and the separate passes must
     // add them in the same fixed order, on one thread or several (four threads over six
     // blocks: ranges of one or two blocks, so many lists reach into ranges above their own).
-    let mut w = dem::experiments::bench::bench_world(12_000, dem::experiments::bench::BenchLaw::LudingFriction)
-        .expect("the benchmark world builds");
+    let mut w = dem::experiments::bench::bench_world(
+        12_000,
+        dem::experiments::bench::BenchLaw::LudingFriction,
+    )
+    .expect("the benchmark world builds");
     stir(&mut w, 5);
     let block = |k: u32| k as usize / dem::engine::blocks::BLOCK;
     let p = &w.particles;
@@ -292,8 +298,11 @@ fn a_world_where_every_thread_prefetches_its_next_block_gives_bit_identical_resu
     // the same results, bit for bit, on any number of threads (four on two cores: threads
     // preempted mid-sweep) and as single steps, which do not sweep.
     let n = dem::engine::fast::sweep::AHEAD_ON_THREADS_FROM + 20_000;
-    let mut w = dem::experiments::bench::bench_world(n, dem::experiments::bench::BenchLaw::LudingCohesionFriction)
-        .expect("the benchmark world builds");
+    let mut w = dem::experiments::bench::bench_world(
+        n,
+        dem::experiments::bench::BenchLaw::LudingCohesionFriction,
+    )
+    .expect("the benchmark world builds");
     assert!(w.particles.len() > dem::engine::fast::sweep::AHEAD_ON_THREADS_FROM);
     stir(&mut w, 9);
     let steps = 60;
@@ -406,7 +415,14 @@ fn a_team_runs_each_published_sweep_once_on_the_caller_and_on_every_helper_that_
     assert_eq!(calls.load(Ordering::Relaxed), 200);
     // Without a team, or with a team of another size, the caller is told to run them itself.
     assert!(dem::engine::fast::team::run_on_team(&job, merge_outcomes, 4).is_none());
-    assert!(dem::engine::fast::team::with_team(1, || dem::engine::fast::team::run_on_team(&job, merge_outcomes, 4)).is_none());
+    assert!(
+        dem::engine::fast::team::with_team(1, || dem::engine::fast::team::run_on_team(
+            &job,
+            merge_outcomes,
+            4
+        ))
+        .is_none()
+    );
 }
 
 #[test]
@@ -483,8 +499,12 @@ fn a_team_maps_every_item_once_and_returns_the_results_in_the_items_order() {
         "the helpers took some of 4000 items"
     );
     // Without a team: rayon's threads or this one, the same results.
-    assert_eq!(dem::engine::fast::team::map((0..200).collect(), f), expected);
-    let empty: Vec<Vec<usize>> = dem::engine::fast::team::with_team(1, || dem::engine::fast::team::map(Vec::new(), f));
+    assert_eq!(
+        dem::engine::fast::team::map((0..200).collect(), f),
+        expected
+    );
+    let empty: Vec<Vec<usize>> =
+        dem::engine::fast::team::with_team(1, || dem::engine::fast::team::map(Vec::new(), f));
     assert!(empty.is_empty());
 }
 
@@ -507,7 +527,9 @@ fn a_panic_on_a_helper_reaches_the_caller_and_ends_the_run() {
         dem::engine::blocks::SweepOutcome::default()
     };
     let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        dem::engine::fast::team::with_team(1, || dem::engine::fast::team::run_on_team(&job, merge_outcomes, 2))
+        dem::engine::fast::team::with_team(1, || {
+            dem::engine::fast::team::run_on_team(&job, merge_outcomes, 2)
+        })
     }));
     let message = caught
         .expect_err("the helper's panic is raised on the caller")

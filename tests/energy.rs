@@ -2,10 +2,10 @@
 //! under gravity is exact.
 
 use crate::support::*;
-use dem::model::particles::Particles;
-use dem::io::scenario::generate::Rng;
-use dem::model::walls::Wall;
 use dem::engine::world::World;
+use dem::io::scenario::generate::Rng;
+use dem::model::particles::Particles;
+use dem::model::walls::Wall;
 use dem::DVec2;
 
 /// An elastic gas: 200 disks in a box of elastic walls, random velocities, linear springs

@@ -54,8 +54,11 @@ fn interrupted(cmd: &mut Command, after: Duration, limit: Duration) -> Option<i3
 #[test]
 fn a_stop_ends_a_run_at_the_next_step_in_the_state_of_that_many_single_steps() {
     // 12 000 disks: six blocks, so the steps inside the run sweep (kicks fused across steps).
-    let mut stopped =
-        dem::experiments::bench::bench_world(12_000, dem::experiments::bench::BenchLaw::LudingFriction).unwrap();
+    let mut stopped = dem::experiments::bench::bench_world(
+        12_000,
+        dem::experiments::bench::BenchLaw::LudingFriction,
+    )
+    .unwrap();
     let mut single = stopped.clone();
     let stop = AtomicBool::new(false);
     let ran = std::thread::scope(|s| {
@@ -362,7 +365,11 @@ fn an_out_folder_that_cannot_be_written_and_an_input_that_is_no_file_exit_2() {
     }
     // Not regular files, or too large: refused before they are read.
     let big = dir.join("big.toml");
-    std::fs::write(&big, " ".repeat((dem::io::output::MAX_TOML_BYTES + 1) as usize)).unwrap();
+    std::fs::write(
+        &big,
+        " ".repeat((dem::io::output::MAX_TOML_BYTES + 1) as usize),
+    )
+    .unwrap();
     for input in [PathBuf::from("/dev/zero"), dir.clone(), big] {
         let o = dem().arg("check").arg(&input).output().unwrap();
         assert_eq!(

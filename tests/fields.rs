@@ -1,9 +1,9 @@
 //! The kinematic fields a recording colours the disks by: non-affine displacement and the local
 //! strain of the coarse-grained displacement field, against motions whose answer is known.
 
-use dem::measure::fields::{self, BoxFrame, Neighbourhoods};
 use dem::io::scenario::generate::random_disks;
 use dem::io::scenario::Scenario;
+use dem::measure::fields::{self, BoxFrame, Neighbourhoods};
 use dem::model::walls::WallControl;
 use dem::DVec2;
 
@@ -166,6 +166,6 @@ fn neighbourhoods_hold_exactly_the_disks_within_the_radius() {
 fn coordination_counts_each_contact_on_both_disks() {
     let pairs = [[0u32, 1], [0, 2], [1, 2], [2, 3]];
     let overlaps = [1e-6, 0.0, 2e-6, 3e-7];
-    let z = dem::engine::health::coordination(4, &pairs, overlaps.into_iter());
+    let z = dem::engine::world::health::coordination(4, &pairs, overlaps.into_iter());
     assert_eq!(z, vec![1, 2, 2, 1]);
 }

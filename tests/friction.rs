@@ -2,8 +2,8 @@
 //! angular momentum.
 
 use crate::support::*;
-use dem::model::particles::Particles;
 use dem::engine::world::World;
+use dem::model::particles::Particles;
 use dem::DVec2;
 
 const G: f64 = 9.81;

@@ -189,7 +189,8 @@ proptest! {
 
 /// The restart file of a small frictional, cohesive world with walls, after some steps.
 fn restart_json() -> serde_json::Value {
-    let s = dem::io::scenario::Scenario::load(root().join("scenarios/cohesive-settling.toml")).unwrap();
+    let s =
+        dem::io::scenario::Scenario::load(root().join("scenarios/cohesive-settling.toml")).unwrap();
     let mut w = s.world();
     w.run(200).unwrap();
     let dir = std::env::temp_dir().join(format!("dem-fuzz-restart-{}", std::process::id()));

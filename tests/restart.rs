@@ -1,9 +1,9 @@
 //! Restart files: a run stopped and resumed continues bit-identically.
 
+use dem::engine::world::World;
 use dem::experiments::bench::{bench_world, BenchLaw};
 use dem::io::scenario::generate::Rng;
 use dem::model::walls::{WallControl, WallLength};
-use dem::engine::world::World;
 use dem::DVec2;
 
 /// The jammed benchmark packing, cohesive and frictional, with random velocities, a cosine

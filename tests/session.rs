@@ -3,14 +3,13 @@
 
 use std::path::PathBuf;
 
-use dem::experiments::biaxial;
-use dem::model::contact::NormalModel;
-use dem::io::scenario::{Cadence, Display};
-use dem::watch::{Context, Level, Monitor};
-use dem::io::scenario::{ColourField, Scenario};
-use dem::viewer::session::{Command, Session};
-use dem::model::walls::WallControl;
 use dem::engine::world::World;
+use dem::io::scenario::{Cadence, Display};
+use dem::io::scenario::{ColourField, Scenario};
+use dem::model::contact::NormalModel;
+use dem::model::walls::WallControl;
+use dem::viewer::session::{Command, Session};
+use dem::watch::{Context, Level, Monitor};
 
 use crate::support::state_bits;
 
@@ -209,7 +208,7 @@ fn mean_deviator(s: &mut Session, log: &mut Log, steps: u64) -> f64 {
     let n = steps / 500;
     for _ in 0..n {
         s.advance(500, log).unwrap();
-        let (row, _) = biaxial::row(&s.world, s.loading.as_ref().unwrap());
+        let (row, _) = s.loading.as_ref().unwrap().row(&s.world);
         sum += row.sigma_zz_wall - row.sigma_xx_wall;
     }
     sum / n as f64

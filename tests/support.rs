@@ -1,10 +1,10 @@
 //! Small builders shared by the tests.
 
+use dem::engine::world::{Settings, World};
 use dem::model::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
 };
 use dem::model::walls::Wall;
-use dem::engine::world::{Settings, World};
 use dem::DVec2;
 
 pub fn linear(k: f64, gamma: f64) -> ContactLaw {

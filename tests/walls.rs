@@ -1,9 +1,9 @@
 //! Walls: the same contact law as a body of infinite mass, prescribed paths, stress control.
 
 use crate::support::*;
+use dem::engine::world::World;
 use dem::model::particles::Particles;
 use dem::model::walls::{Wall, WallControl, WallLength};
-use dem::engine::world::World;
 use dem::DVec2;
 
 #[test]

@@ -39,7 +39,6 @@ pub struct Deferred {
     pub torque: f64,
 }
 
-
 /// Particle state read by the pair loop: the arrays from particle `base` on (0 for the whole
 /// world; [`crate::engine::fast::sweep`] gives each block only the particles its pairs reach).
 #[derive(Clone, Copy)]

@@ -29,7 +29,6 @@
 //! ([`crate::engine::neighbours::PairList::live`]; each block's touching pairs come first, so such
 //! groups are common): its pairs end their contacts as any non-touching pair does.
 
-
 // `!(a < b)` on purpose: a NaN takes the not-touching branch, where it is flagged.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 

@@ -14,7 +14,12 @@ pub(crate) const MIN_LEN: usize = 4096;
 
 /// The particles' arrays cut into chunks of [`MIN_LEN`] disks, each a [`KickArgs`] for stages
 /// 1–2 (the kernels run them, [`crate::engine::fast::Kernels::kick_drift`]).
-pub(crate) fn kick_chunks(p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> Vec<KickArgs<'_>> {
+pub(crate) fn kick_chunks(
+    p: &mut Particles,
+    dt: f64,
+    rotation: bool,
+    kicks: u32,
+) -> Vec<KickArgs<'_>> {
     let n = p.len();
     let Particles {
         pos,

@@ -6,7 +6,6 @@ pub mod blocks;
 pub mod diagnostics;
 pub mod fast;
 pub mod forces;
-pub mod health;
 pub mod integrate;
 pub mod neighbours;
 pub mod wall_contacts;

@@ -29,8 +29,8 @@
 
 use glam::DVec2;
 
-use crate::model::contact::{self, ContactHistory, ContactLaw, NormalLaw, TangentialLaw};
 use crate::engine::blocks::{PairState, BLOCK};
+use crate::model::contact::{self, ContactHistory, ContactLaw, NormalLaw, TangentialLaw};
 use crate::model::walls::Wall;
 
 /// What a wall's contacts with some of its candidates add up to.

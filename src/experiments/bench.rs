@@ -7,14 +7,14 @@ use std::time::Instant;
 
 use glam::DVec2;
 
+use crate::engine::world::{Settings, World};
+use crate::experiments::prepare;
+use crate::io::scenario::generate;
 use crate::model::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
 };
 use crate::model::particles::Particles;
-use crate::experiments::prepare;
-use crate::io::scenario::generate;
-use crate::model::walls::Wall;
-use crate::engine::world::{Settings, World};
+use crate::model::walls::box_walls;
 
 /// Time step of the benchmark, s.
 pub const DT: f64 = 2e-7;
@@ -71,16 +71,6 @@ impl BenchLaw {
             },
         }
     }
-}
-
-/// Four walls around the box `[0, size.x] × [0, size.y]`.
-pub fn box_walls(size: DVec2, law: ContactLaw) -> Vec<Wall> {
-    vec![
-        Wall::new("left", DVec2::ZERO, DVec2::X, law),
-        Wall::new("right", DVec2::new(size.x, 0.0), -DVec2::X, law),
-        Wall::new("bottom", DVec2::ZERO, DVec2::Y, law),
-        Wall::new("top", DVec2::new(0.0, size.y), -DVec2::Y, law),
-    ]
 }
 
 fn settings() -> Settings {
@@ -177,7 +167,8 @@ fn compressed_tile(n: usize, seed: u64, stop: &AtomicBool) -> anyhow::Result<(Pa
         normal: NormalModel::Luding(LudingNormal::new(5e4, 1e5, 0.0, 0.1, None)),
         friction: None,
     };
-    let mut world = World::new(p, box_walls(DVec2::splat(side), law), law, settings());
+    let (walls, roles) = box_walls(DVec2::ZERO, DVec2::splat(side), law);
+    let mut world = World::new(p, walls, law, settings());
     let compression = prepare::Compression {
         pressure,
         wall_mass: 1e-3,
@@ -191,6 +182,7 @@ fn compressed_tile(n: usize, seed: u64, stop: &AtomicBool) -> anyhow::Result<(Pa
     };
     let relaxed = prepare::compress_box(
         &mut world,
+        roles,
         &compression,
         &mut crate::watch::Unwatched,
         stop,
@@ -206,7 +198,7 @@ fn compressed_tile(n: usize, seed: u64, stop: &AtomicBool) -> anyhow::Result<(Pa
         relaxed.steps,
         relaxed.kinetic_ratio
     );
-    let s = DVec2::new(world.walls[1].point().x, world.walls[3].point().y);
+    let s = roles.corners(&world.walls).1;
     // Always hand out the packing as the cache holds it (positions, radii, masses; at rest), so
     // a fresh and a cached packing are the same.
     let p = &world.particles;
@@ -276,7 +268,12 @@ pub fn bench_world(n: usize, law: BenchLaw) -> anyhow::Result<World> {
 pub fn bench_world_until(n: usize, law: BenchLaw, stop: &AtomicBool) -> anyhow::Result<World> {
     let (p, size) = jammed_packing(n, 1, stop)?;
     let law = law.law();
-    Ok(World::new(p, box_walls(size, law), law, settings()))
+    Ok(World::new(
+        p,
+        box_walls(DVec2::ZERO, size, law).0,
+        law,
+        settings(),
+    ))
 }
 
 /// Result of one timing.

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod biaxial;
 pub mod paper;
 pub mod prepare;
+pub mod runner;
 pub mod study;
 pub mod sweep;
 pub mod sweep_figures;

@@ -7,9 +7,9 @@ use std::sync::atomic::AtomicBool;
 
 use rayon::prelude::*;
 
-use crate::measure::analysis::Summary;
 use crate::experiments::sweep;
 use crate::measure::analysis::Fits;
+use crate::measure::analysis::Summary;
 
 /// The figure sweeps, by file stem in `scenarios/paper/`.
 pub const SWEEPS: [&str; 5] = [

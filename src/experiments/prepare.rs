@@ -4,9 +4,9 @@
 use std::sync::atomic::AtomicBool;
 
 use crate::engine::diagnostics::Diagnosis;
-use crate::watch::{self as monitor, Context, Level, Monitor, Phase};
-use crate::model::walls::{WallControl, WallLength};
 use crate::engine::world::World;
+use crate::model::walls::{BoxWalls, WallControl, WallLength};
+use crate::watch::{self as monitor, Context, Level, Monitor, Phase};
 
 /// Settings of an isotropic compression.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -42,16 +42,19 @@ pub struct Relaxed {
     pub converged: bool,
     /// Kinetic / elastic energy at the end.
     pub kinetic_ratio: f64,
+    /// The largest |σ − p|/p of the wall and contact stresses at the end.
+    pub stress_error: f64,
     /// True when the stop flag ended it before it relaxed (the walls are fixed where they are).
     pub interrupted: bool,
 }
 
-/// Compresses a box whose walls are `left, right, bottom, top` (indices 0..4 in that order):
-/// left and bottom stay fixed, right and top are held at `c.pressure`. At the end all walls are
+/// Compresses the box of `walls`: left and bottom stay fixed, right and top are held at
+/// `c.pressure`. At the end all walls are
 /// fixed where they are. The contact law of `world` is used as it is: pass a frictionless,
 /// cohesionless law for the paper's preparation. `watch` sees the frames it asks for.
 pub fn compress_box(
     world: &mut World,
+    walls: BoxWalls,
     c: &Compression,
     watch: &mut dyn Monitor,
     stop: &AtomicBool,
@@ -67,17 +70,17 @@ pub fn compress_box(
         let fast = WallControl::Velocity {
             velocity: c.fast_speed,
         };
-        world.set_wall_control(1, fast.clone());
-        world.set_wall_control(3, fast);
+        world.set_wall_control(walls.right, fast.clone());
+        world.set_wall_control(walls.top, fast);
         let check = (c.check_every / 10).max(1);
-        while area / crate::measure::box_state::box_area(world) < c.switch_fraction && steps < c.max_steps {
+        while area / walls.area(&world.walls) < c.switch_fraction && steps < c.max_steps {
             if !monitor::run(world, check, watch, &context, stop)? {
-                return Ok(fixed(world, steps, f64::NAN, false, true));
+                return Ok(fixed(world, steps, (f64::NAN, f64::NAN), false, true));
             }
             steps += check;
         }
-        world.walls[1].velocity = 0.0;
-        world.walls[3].velocity = 0.0;
+        world.walls[walls.right].velocity = 0.0;
+        world.walls[walls.top].velocity = 0.0;
         watch.event(
             world,
             Level::Info,
@@ -94,19 +97,29 @@ pub fn compress_box(
         damping: c.wall_damping,
         length,
     };
-    world.set_wall_control(1, stress(WallLength::Between(2, 3)));
-    world.set_wall_control(3, stress(WallLength::Between(0, 1)));
-    let mut ratio;
+    world.set_wall_control(
+        walls.right,
+        stress(WallLength::Between(walls.bottom, walls.top)),
+    );
+    world.set_wall_control(
+        walls.top,
+        stress(WallLength::Between(walls.left, walls.right)),
+    );
+    let (mut ratio, mut stress_error);
     let converged = loop {
         if !monitor::run(world, c.check_every, watch, &context, stop)? {
-            return Ok(fixed(world, steps, f64::NAN, false, true));
+            return Ok(fixed(world, steps, (f64::NAN, f64::NAN), false, true));
         }
         steps += c.check_every;
         let e = world.energies();
         ratio = (e.kinetic + e.rotational) / e.elastic.max(f64::MIN_POSITIVE);
         // Static equilibrium: the wall stresses equal p, and so does the stress averaged over
         // the box from the contacts (which differs from the walls' while the packing breathes).
-        let b = crate::measure::box_state::measure_box(world);
+        let b = crate::measure::box_state::measure_box(world, walls);
+        stress_error = [b.wall_xx, b.wall_zz, b.stress.xx, b.stress.zz]
+            .iter()
+            .map(|v| (v - c.pressure).abs() / c.pressure)
+            .fold(0.0, f64::max);
         let near = |v: f64| (v - c.pressure).abs() < c.stress_tolerance * c.pressure;
         let ok_stress =
             near(b.wall_xx) && near(b.wall_zz) && near(b.stress.xx) && near(b.stress.zz);
@@ -117,11 +130,17 @@ pub fn compress_box(
             break false;
         }
     };
-    Ok(fixed(world, steps, ratio, converged, false))
+    Ok(fixed(world, steps, (ratio, stress_error), converged, false))
 }
 
 /// Fixes every wall where it is and says how the compression ended.
-fn fixed(world: &mut World, steps: u64, ratio: f64, converged: bool, interrupted: bool) -> Relaxed {
+fn fixed(
+    world: &mut World,
+    steps: u64,
+    (ratio, stress_error): (f64, f64),
+    converged: bool,
+    interrupted: bool,
+) -> Relaxed {
     for k in 0..world.walls.len() {
         world.set_wall_control(k, WallControl::Fixed);
         world.walls[k].velocity = 0.0;
@@ -130,6 +149,7 @@ fn fixed(world: &mut World, steps: u64, ratio: f64, converged: bool, interrupted
         steps,
         converged,
         kinetic_ratio: ratio,
+        stress_error,
         interrupted,
     }
 }

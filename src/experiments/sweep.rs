@@ -9,11 +9,11 @@ use anyhow::Context;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::measure::analysis::{self, Fits, Group, Summary};
 use crate::experiments::biaxial;
-use crate::model::contact::NormalModel;
 use crate::io::error::BadInput;
 use crate::io::scenario::{Scenario, ScenarioSpec};
+use crate::measure::analysis::{self, Fits, Group, Summary};
+use crate::model::contact::NormalModel;
 use crate::model::units::short_numbers;
 
 /// A sweep file.
@@ -125,9 +125,9 @@ fn read(path: &Path) -> anyhow::Result<Sweep> {
                 .iter()
                 .find(|(_, f)| *f == e.field)
                 .map(|(k, _)| *k);
-            match key
-                .filter(|key| crate::io::scenario::line_of(&text, &format!("run[{k}].{key}")).is_some())
-            {
+            match key.filter(|key| {
+                crate::io::scenario::line_of(&text, &format!("run[{k}].{key}")).is_some()
+            }) {
                 Some(key) => err(&format!("run[{k}].{key}"), e.problem.clone(), &e.fix),
                 None => anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()),
             }
@@ -265,7 +265,9 @@ pub fn run(
     // reaches for it is refused); what an interrupted run left there is replaced.
     let _claims = pending
         .iter()
-        .map(|&k| crate::io::output::claim(&out.join(names[k]), crate::io::output::Start::Overwrite))
+        .map(|&k| {
+            crate::io::output::claim(&out.join(names[k]), crate::io::output::Start::Overwrite)
+        })
         .collect::<anyhow::Result<Vec<_>>>()?;
     // 1. Preparations, one per distinct key, in parallel.
     let mut keys: Vec<(String, usize)> = pending

@@ -5,8 +5,10 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+use crate::io::plots::{
+    axes, canvas, finish, line_chart, range, read_columns, Curves, StyledCurves,
+};
 use crate::measure::analysis::Fits;
-use crate::io::plots::{axes, canvas, finish, line_chart, range, read_columns, Curves, StyledCurves};
 
 /// Writes `stress_strain.png`, `volume_strain.png`, `mohr.png` and (with several kc)
 /// `cohesion.png` into `out`.
@@ -172,4 +174,3 @@ fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Res
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
     finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
-

@@ -31,7 +31,11 @@ impl SeriesWriter {
     }
 
     /// Appends the row of the current state; `energies` from [`World::check_health`].
-    pub fn row(&mut self, world: &World, e: &crate::engine::world::Energies) -> std::io::Result<()> {
+    pub fn row(
+        &mut self,
+        world: &World,
+        e: &crate::engine::world::Energies,
+    ) -> std::io::Result<()> {
         let max_ratio = world.worst_pair_overlap().0;
         write!(
             self.out,
@@ -56,6 +60,52 @@ impl SeriesWriter {
             )?;
         }
         writeln!(self.out)?;
+        self.out.flush()
+    }
+}
+
+/// Writer of a biaxial loading's `series.csv`: the strains, the wall and the box-averaged
+/// stresses and its principal values, the kinetic stress, area fraction, coordination, energies
+/// and the box, one row per output interval (flushed as written).
+pub struct LoadingSeries {
+    out: BufWriter<File>,
+}
+
+impl LoadingSeries {
+    /// The columns.
+    pub const HEADER: &'static str = "step,time,strain_zz,strain_xx,strain_v,sigma_xx_wall,sigma_zz_wall,sigma_xx,sigma_zz,sigma_xz,sigma_1,sigma_2,sigma_kinetic_xx,sigma_kinetic_zz,area_fraction,coordination,kinetic_energy,rotational_energy,elastic_energy,width,height";
+
+    /// A new file with the header.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let mut out = BufWriter::new(File::create(path)?);
+        writeln!(out, "{}", Self::HEADER)?;
+        out.flush()?;
+        Ok(Self { out })
+    }
+
+    /// The file of a run being resumed, appended to.
+    pub fn append(path: &Path) -> std::io::Result<Self> {
+        let file = std::fs::OpenOptions::new().append(true).open(path)?;
+        Ok(Self {
+            out: BufWriter::new(file),
+        })
+    }
+
+    /// Appends the row of step `step`: the measured `r` with its box state `b`, the energies `e`.
+    pub fn row(
+        &mut self,
+        step: u64,
+        r: &crate::measure::analysis::Row,
+        b: &crate::measure::box_state::BoxState,
+        e: &crate::engine::world::Energies,
+    ) -> std::io::Result<()> {
+        let (s1, s2) = b.stress.principal();
+        writeln!(
+            self.out,
+            "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            step, r.time, r.strain_zz, r.strain_xx, r.strain_v, r.sigma_xx_wall, r.sigma_zz_wall, r.sigma_xx, r.sigma_zz, r.sigma_xz,
+            s1, s2, b.kinetic_stress.xx, b.kinetic_stress.zz, b.area_fraction, b.coordination, e.kinetic, e.rotational, e.elastic, b.width, b.height
+        )?;
         self.out.flush()
     }
 }
@@ -274,4 +324,33 @@ pub fn read_input(path: &Path, what: &str) -> anyhow::Result<String> {
             path.display()
         )
     })
+}
+
+/// Checks before a long wait that `path` can be written (its folder made, the file created and
+/// removed again), naming `flag` if not.
+pub fn check_writable_file(path: &Path, flag: &str) -> anyhow::Result<()> {
+    let fail = |e: std::io::Error| {
+        crate::io::error::BadInput(format!(
+            "{flag} {}: cannot write there: {e}\n  fix: give {flag} a file path in a folder that can be written",
+            path.display()
+        ))
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        // "File exists" is what the system says of a folder asked for inside a file.
+        if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+            let e = format!("{} is a file, not a folder", file.display());
+            return Err(fail(std::io::Error::other(e)).into());
+        }
+        std::fs::create_dir_all(dir).map_err(fail)?;
+    }
+    let existed = path.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(fail)?;
+    if !existed {
+        let _ = std::fs::remove_file(path);
+    }
+    Ok(())
 }

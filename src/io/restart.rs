@@ -7,8 +7,8 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use crate::io::error::BadInput;
 use crate::engine::world::World;
+use crate::io::error::BadInput;
 
 /// Format tag written into every restart file.
 pub const FORMAT: &str = "dem-restart-1";

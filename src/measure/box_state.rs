@@ -4,6 +4,7 @@
 use glam::DVec2;
 
 use crate::engine::world::World;
+use crate::model::walls::BoxWalls;
 
 /// A symmetric 2×2 tensor (xx, zz, xz), N/m for stresses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -58,15 +59,20 @@ impl BoxState {
     }
 }
 
-/// Measures a box whose walls are `left, right, bottom, top` (indices 0..4).
+/// Measures the box of `w` whose walls are `walls` (by role).
 ///
 /// The contact part of the stress sums, over every contact, (branch vector) ⊗ (force) with the
 /// sign that makes compression positive: a pair contributes (r_i − r_j) ⊗ f_i, a wall contact
 /// (r_p − c) ⊗ f_p with c the contact point on the wall line. In static equilibrium this equals
 /// the wall stresses exactly (the virial theorem: only the wall contacts remain). The kinetic
 /// part uses the velocity relative to the affine field the moving walls impose.
-pub fn measure_box(w: &World) -> BoxState {
-    let (left, right, bottom, top) = (&w.walls[0], &w.walls[1], &w.walls[2], &w.walls[3]);
+pub fn measure_box(w: &World, walls: BoxWalls) -> BoxState {
+    let (left, right, bottom, top) = (
+        &w.walls[walls.left],
+        &w.walls[walls.right],
+        &w.walls[walls.bottom],
+        &w.walls[walls.top],
+    );
     let x0 = left.point().x;
     let z0 = bottom.point().y;
     let width = right.point().x - x0;
@@ -115,11 +121,6 @@ pub fn measure_box(w: &World) -> BoxState {
         area_fraction: p.total_area() / area,
         coordination: 2.0 * w.contact_count() as f64 / p.len().max(1) as f64,
     }
-}
-
-/// Area of the box of walls `left, right, bottom, top`, m².
-pub fn box_area(w: &World) -> f64 {
-    (w.walls[1].point().x - w.walls[0].point().x) * (w.walls[3].point().y - w.walls[2].point().y)
 }
 
 fn add(t: &mut Tensor2, l: DVec2, f: DVec2) {

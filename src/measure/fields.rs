@@ -25,20 +25,12 @@ impl BoxFrame {
     /// The box of four walls whose inward normals are +x (left), −x (right), +z (bottom) and
     /// −z (top), in any order; `None` for any other set of walls.
     pub fn of_walls(walls: &[crate::model::walls::Wall]) -> Option<BoxFrame> {
-        if walls.len() != 4 {
-            return None;
-        }
-        let find = |n: DVec2| {
-            walls
-                .iter()
-                .find(|w| (w.normal - n).length() < 1e-9)
-                .map(|w| w.point())
-        };
+        let (lo, hi) = crate::model::walls::BoxWalls::of(walls)?.corners(walls);
         let b = BoxFrame {
-            left: find(DVec2::X)?.x,
-            right: find(-DVec2::X)?.x,
-            bottom: find(DVec2::Y)?.y,
-            top: find(-DVec2::Y)?.y,
+            left: lo.x,
+            right: hi.x,
+            bottom: lo.y,
+            top: hi.y,
         };
         (b.right > b.left && b.top > b.bottom).then_some(b)
     }

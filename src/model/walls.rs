@@ -168,6 +168,83 @@ pub fn wall_length(walls: &[Wall], length: &WallLength) -> f64 {
     }
 }
 
+/// The four walls of an axis-aligned box by role, as indices into a world's walls. Whoever builds
+/// a box says which wall is which ([`box_walls`]); a box found in a world is read off the walls'
+/// inward normals ([`BoxWalls::of`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct BoxWalls {
+    /// Inward normal +x.
+    pub left: usize,
+    /// Inward normal −x.
+    pub right: usize,
+    /// Inward normal +y.
+    pub bottom: usize,
+    /// Inward normal −y.
+    pub top: usize,
+}
+
+impl Default for BoxWalls {
+    /// The order [`box_walls`] builds them in (and restart files written before the roles were
+    /// kept hold).
+    fn default() -> Self {
+        BoxWalls {
+            left: 0,
+            right: 1,
+            bottom: 2,
+            top: 3,
+        }
+    }
+}
+
+impl BoxWalls {
+    /// The box of `walls` when exactly four axis-aligned walls face inward, one per side.
+    pub fn of(walls: &[Wall]) -> Option<BoxWalls> {
+        let find = |n: DVec2| {
+            let mut found = walls
+                .iter()
+                .enumerate()
+                .filter(|(_, w)| w.normal.abs_diff_eq(n, 1e-9));
+            match (found.next(), found.next()) {
+                (Some((k, _)), None) => Some(k),
+                _ => None,
+            }
+        };
+        let b = BoxWalls {
+            left: find(DVec2::X)?,
+            right: find(-DVec2::X)?,
+            bottom: find(DVec2::Y)?,
+            top: find(-DVec2::Y)?,
+        };
+        (walls.len() == 4).then_some(b)
+    }
+
+    /// The corners `(min, max)` of the box, m.
+    pub fn corners(&self, walls: &[Wall]) -> (DVec2, DVec2) {
+        (
+            DVec2::new(walls[self.left].point().x, walls[self.bottom].point().y),
+            DVec2::new(walls[self.right].point().x, walls[self.top].point().y),
+        )
+    }
+
+    /// Width × height of the box, m².
+    pub fn area(&self, walls: &[Wall]) -> f64 {
+        let (lo, hi) = self.corners(walls);
+        (hi - lo).element_product()
+    }
+}
+
+/// Four walls facing into the box `[lo, hi]` with `law`, named left, right, bottom, top, and
+/// their roles.
+pub fn box_walls(lo: DVec2, hi: DVec2, law: ContactLaw) -> (Vec<Wall>, BoxWalls) {
+    let walls = vec![
+        Wall::new("left", lo, DVec2::X, law),
+        Wall::new("right", DVec2::new(hi.x, lo.y), -DVec2::X, law),
+        Wall::new("bottom", lo, DVec2::Y, law),
+        Wall::new("top", DVec2::new(lo.x, hi.y), -DVec2::Y, law),
+    ];
+    (walls, BoxWalls::default())
+}
+
 /// The rectangle enclosed by the walls when they are four axis-aligned walls facing inward
 /// (left, right, bottom, top in any order): `(min, max)` corners, m.
 pub fn enclosed_box(walls: &[Wall]) -> Option<(DVec2, DVec2)> {

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use rerun::external::egui;
 
-use crate::io::scenario::{Cadence, Display};
 use crate::io::scenario::ColourField;
+use crate::io::scenario::{Cadence, Display};
 use crate::viewer::session::{Command, Status};
 
 /// The panel's own state: what the sliders show.

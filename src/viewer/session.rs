@@ -13,14 +13,14 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::experiments::biaxial::{self, Loading};
-use crate::model::contact::{CoulombFriction, FrictionLoad, LudingNormal, NormalModel, PackedHistory};
 use crate::engine::diagnostics::Diagnosis;
-use crate::io::scenario::{Cadence, Display};
-use crate::watch::{self as monitor, Context, Level, Monitor, Phase, Reference};
-use crate::io::scenario::Scenario;
-use crate::model::walls::WallControl;
-use crate::engine::world::World;
+use crate::engine::world::{Energies, World};
+use crate::experiments::biaxial::{self, loading::LoadingRows, Loading};
+use crate::experiments::runner::{Advance, End, Rows, Runner};
+use crate::io::scenario::{Cadence, Display, Scenario};
+use crate::model::contact::NormalModel;
+use crate::model::units::short;
+use crate::watch::{Context, Level, Monitor, Phase};
 
 /// Largest number of steps between two looks at the command channel.
 pub const MAX_CHUNK: u64 = 500;
@@ -123,6 +123,8 @@ pub struct Session {
     finished: bool,
     /// Set by Ctrl-C (or SIGTERM): the steps under way end at the next step boundary.
     stop: Arc<AtomicBool>,
+    /// The run loop: health checks and the multi-contact warning at every row.
+    runner: Runner,
 }
 
 impl Session {
@@ -135,6 +137,7 @@ impl Session {
         watch: &mut dyn Monitor,
         stop: Arc<AtomicBool>,
     ) -> anyhow::Result<Self> {
+        let scenario_dt_critical = scenario.dt_critical;
         let (world, loading) = if scenario.spec.biaxial.is_some() {
             let prepared = biaxial::prepared_watched(&scenario, cache, watch, &stop)?;
             let (w, l) = biaxial::start_loading(prepared, &scenario);
@@ -151,6 +154,7 @@ impl Session {
             steps_requested: 0,
             finished: false,
             stop,
+            runner: Runner::new(scenario_dt_critical),
         };
         s.announce(watch);
         Ok(s)
@@ -159,14 +163,7 @@ impl Session {
     /// The phase and reference frames are taken with.
     pub fn context(&self) -> Context {
         match &self.loading {
-            Some(l) => Context {
-                phase: Phase::Loading,
-                reference: Some(Reference {
-                    x0: l.x0,
-                    z0: l.z0,
-                    t0: l.t0,
-                }),
-            },
+            Some(l) => l.context(),
             None => Context {
                 phase: Phase::Run,
                 reference: None,
@@ -187,12 +184,7 @@ impl Session {
     /// True when the run is over: the scenario's duration, or the top wall's travel, is done.
     pub fn is_finished(&self) -> bool {
         match &self.loading {
-            Some(_) => match self.world.walls[3].control {
-                WallControl::Cosine { period, start, .. } => {
-                    self.world.time >= start + 0.5 * period
-                }
-                _ => true,
-            },
+            Some(l) => l.finished(&self.world),
             None => self.world.step >= self.scenario.steps,
         }
     }
@@ -203,70 +195,39 @@ impl Session {
         let w = &mut self.world;
         match *cmd {
             Command::Cohesion(kc) => {
-                let NormalModel::Luding(n) = w.law.normal else {
-                    return Err("cohesion needs Luding's law (law = \"luding\")".into());
-                };
-                if !(kc >= 0.0 && kc.is_finite()) {
-                    return Err(format!("kc = {kc}: give kc ≥ 0 N/m"));
-                }
-                w.law.normal =
-                    NormalModel::Luding(LudingNormal::new(n.k1, n.k2, kc, n.gamma, n.phi_f));
+                // The loader's own check of kc; the world keeps what the law implies.
+                let law = w.law.with_cohesion(kc).map_err(|e| e.to_string())?;
+                w.set_law(law);
                 watch.parameter(w, "kc", kc);
             }
             Command::Friction { mu_s, mu_d } => {
-                if !(mu_s >= 0.0 && mu_d >= 0.0 && mu_d <= mu_s && mu_s.is_finite()) {
-                    return Err(format!("μs = {mu_s}, μd = {mu_d}: give 0 ≤ μd ≤ μs"));
-                }
-                if mu_s == 0.0 {
-                    // A frictionless scene does no tangential work: the springs are dropped.
-                    w.law.friction = None;
-                    for h in &mut w.pairs.history {
-                        let mut plain = h.unpack();
-                        plain.tangential = Default::default();
-                        *h = PackedHistory::pack(plain);
-                    }
-                    for wall in &mut w.walls {
-                        for h in &mut wall.history {
-                            h.tangential = Default::default();
-                        }
-                    }
-                } else {
-                    let base =
-                        w.law
-                            .friction
-                            .or(self.scenario.law.friction)
-                            .unwrap_or(CoulombFriction {
-                                kt: 0.2 * w.law.normal.stiffest(),
-                                gamma_t: 0.0,
-                                mu_s,
-                                mu_d,
-                                load: FrictionLoad::NetPlusAdhesion,
-                            });
-                    w.law.friction = Some(CoulombFriction { mu_s, mu_d, ..base });
-                }
+                let law = w
+                    .law
+                    .with_friction(mu_s, mu_d, self.scenario.law.friction)
+                    .map_err(|e| e.to_string())?;
+                w.set_law(law);
                 watch.parameter(w, "mu_s", mu_s);
                 watch.parameter(w, "mu_d", mu_d);
             }
             Command::Period(t) => {
-                if self.loading.is_none() {
+                let Some(l) = &self.loading else {
                     return Err("the loading rate applies to [biaxial] scenarios".into());
-                }
-                if !w.retime_cosine(3, t) {
-                    return Err(format!("period = {t}: give T > 0 s"));
+                };
+                if !l.set_period(w, t) {
+                    return Err(format!("period = {}: give T > 0 s", short(t)));
                 }
                 watch.parameter(w, "period", t);
             }
             Command::Pressure(p) => {
                 if !(p > 0.0 && p.is_finite()) {
-                    return Err(format!("p = {p}: give p > 0 N/m"));
+                    return Err(format!("p = {}: give p > 0 N/m", short(p)));
                 }
-                let mut changed = false;
-                for k in 0..w.walls.len() {
-                    if let WallControl::Stress { pressure, .. } = &mut w.walls[k].control {
-                        *pressure = p;
-                        changed = true;
+                let changed = match &self.loading {
+                    Some(l) => l.set_side_pressure(w, p),
+                    None => {
+                        (0..w.walls.len()).fold(false, |any, k| w.set_wall_pressure(k, p) | any)
                     }
-                }
+                };
                 if !changed {
                     return Err("no wall is held at a pressure".into());
                 }
@@ -292,20 +253,24 @@ impl Session {
                 };
                 let prepared = biaxial::prepared(&self.scenario, &self.cache, &self.stop)
                     .map_err(|e| format!("{e:#}"))?;
-                // The loading restarts with the parameters as they are now.
-                let mut scenario = self.scenario.clone();
-                scenario.law = self.world.law;
-                if let (Some(b), WallControl::Stress { pressure, .. }) =
-                    (scenario.spec.biaxial.as_mut(), &self.world.walls[1].control)
-                {
-                    b.pressure = *pressure;
+                // The loading restarts with the parameters as they are now, through the
+                // loading's own setters (the same checks as the commands').
+                let (law, pressure, period) = match &self.loading {
+                    Some(l) => (
+                        self.world.law,
+                        l.side_pressure(&self.world),
+                        l.period(&self.world),
+                    ),
+                    None => (self.world.law, None, None),
+                };
+                let (mut world, loading) = biaxial::start_loading(prepared, &self.scenario);
+                world.set_law(law);
+                if let Some(p) = pressure {
+                    loading.set_side_pressure(&mut world, p);
                 }
-                if let (Some(b), WallControl::Cosine { period, .. }) =
-                    (scenario.spec.biaxial.as_mut(), &self.world.walls[3].control)
-                {
-                    b.period = *period;
+                if let Some(t) = period {
+                    loading.set_period(&mut world, t);
                 }
-                let (world, loading) = biaxial::start_loading(prepared, &scenario);
                 self.world = world;
                 self.loading = Some(loading);
                 watch.event(&self.world, Level::Info, "reset to the prepared packing");
@@ -403,7 +368,40 @@ impl Session {
         }
         let context = self.context();
         let before = self.world.step;
-        monitor::run(&mut self.world, n, watch, &context, &self.stop)?;
+        // The session's rows: the loading's (kept, so a saved state resumes), or none; the
+        // session never ends on its own (single steps go on past the end).
+        let every = self.scenario.output_every;
+        let advanced = match &mut self.loading {
+            Some(loading) => {
+                let mut rows = LoadingRows {
+                    loading,
+                    every,
+                    total: u64::MAX,
+                    series: None,
+                };
+                self.runner
+                    .advance(&mut self.world, &mut rows, watch, &self.stop, n)
+            }
+            None => {
+                let mut rows = Rows {
+                    every,
+                    steps: u64::MAX,
+                    context,
+                    write: |_: &World, _: &Energies| Ok(()),
+                };
+                self.runner
+                    .advance(&mut self.world, &mut rows, watch, &self.stop, n)
+            }
+        };
+        match advanced {
+            Ok(Advance::Ended(End::BlewUp(d))) => return Err(d),
+            Ok(_) => {}
+            Err(e) => {
+                // (Rows without a file cannot fail.)
+                let text = format!("{e:#}");
+                watch.event(&self.world, Level::Error, &text);
+            }
+        }
         if self.paused {
             // A single step shows its result at once.
             watch.frame(&self.world, &context);
@@ -507,17 +505,13 @@ impl Session {
             s.mu_d = f.mu_d;
         }
         if let Some(l) = &self.loading {
-            let (row, _) = biaxial::row(w, l);
+            let (row, _) = l.row(w);
             s.strain_zz = row.strain_zz;
             s.strain_v = row.strain_v;
             s.sigma_xx = row.sigma_xx_wall;
             s.sigma_zz = row.sigma_zz_wall;
-            if let WallControl::Cosine { period, .. } = w.walls[3].control {
-                s.period = period;
-            }
-            if let WallControl::Stress { pressure, .. } = w.walls[1].control {
-                s.pressure = pressure;
-            }
+            s.period = l.period(w).unwrap_or(0.0);
+            s.pressure = l.side_pressure(w).unwrap_or(0.0);
         }
         s
     }

@@ -17,9 +17,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use rerun::external::{eframe, egui, re_log_channel, re_viewer, tokio};
 
-use crate::watch::record::{Options, Recorder, Sink};
 use crate::io::scenario::Scenario;
 use crate::viewer::session::{Command, Session, Status};
+use crate::watch::record::{Options, Recorder, Sink};
 
 /// What `dem view` opens.
 pub enum Source {

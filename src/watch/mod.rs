@@ -11,8 +11,8 @@ pub mod record;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::engine::diagnostics::Diagnosis;
-use crate::io::scenario::{Cadence, Display};
 use crate::engine::world::World;
+use crate::io::scenario::{Cadence, Display};
 
 /// The phase of a run, as shown in a recording.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -7,7 +7,7 @@ use glam::DVec2;
 /// Which machine code runs the pair loop. The same operations in the same order whichever
 /// runs — no fused multiply-adds, which would round differently — so results are bit-identical
 /// on every x86-64 machine whichever is chosen (tested). The best one the CPU has is used.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Encoding {
     /// The scalar loop for baseline x86-64 (SSE2), or the target's default elsewhere.
     Baseline,

@@ -104,4 +104,3 @@ unsafe fn kick_translation_avx512(
     );
     lanes.into_iter().fold(rest, f64::max)
 }
-

@@ -83,7 +83,7 @@ impl Kernels {
     #[allow(clippy::too_many_arguments)]
     pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
         &self,
-            normal: &N,
+        normal: &N,
         tangential: &T,
         state: PairState<'_>,
         arrays: PairArrays<'_>,
@@ -98,7 +98,8 @@ impl Kernels {
         // The pair loop defers only shares whose j it has indexed in `state`: within the forces
         // (and torques) the deferred pass below adds to.
         assert!(
-            state.base + state.pos.len() <= force.len() && (!T::ACTIVE || torque.len() == force.len()),
+            state.base + state.pos.len() <= force.len()
+                && (!T::ACTIVE || torque.len() == force.len()),
             "the pair state and the forces cover the same particles"
         );
         workspace.deferred.resize_with(blocks, Vec::new);
@@ -159,7 +160,10 @@ pub struct Workspace {
 
 impl Workspace {
     /// The deferred lists (one per block) and the sweep's progress record.
-    pub(crate) fn parts(&mut self, blocks: usize) -> (&mut Vec<Vec<Deferred>>, &mut sweep::Progress) {
+    pub(crate) fn parts(
+        &mut self,
+        blocks: usize,
+    ) -> (&mut Vec<Vec<Deferred>>, &mut sweep::Progress) {
         self.deferred.resize_with(blocks, Vec::new);
         self.progress.resize(blocks);
         (&mut self.deferred, &mut self.progress)

@@ -8,9 +8,9 @@
 use glam::DVec2;
 
 use crate::engine::blocks::{Ahead, Block, RunArgs, PREFETCH_FROM};
+use crate::engine::fast::encoding::Encoding;
 use crate::engine::forces::add_pair;
 use crate::model::contact::PackedHistory;
-use crate::engine::fast::encoding::Encoding;
 use crate::model::contact::{NormalLaw, TangentialLaw};
 #[cfg(target_arch = "x86_64")]
 use crate::simd::lanes::{M8, V8};
@@ -320,5 +320,4 @@ impl Block<'_> {
         };
         flagged | rest.run::<N, T, KEEP>(args)
     }
-
 }

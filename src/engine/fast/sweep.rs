@@ -58,10 +58,10 @@ use crate::engine::blocks::{
 };
 use crate::engine::fast::encoding::{max_length2, Encoding};
 use crate::engine::fast::Workspace;
-use crate::model::contact::{NormalLaw, TangentialLaw};
 use crate::engine::integrate::KickArgs;
-use crate::model::particles::Particles;
 use crate::engine::wall_contacts::{self, WallPart, WallSide, WallSum};
+use crate::model::contact::{NormalLaw, TangentialLaw};
+use crate::model::particles::Particles;
 
 /// From this many particles on, every owner thread's pair loop asks its next block's kick state
 /// into L2 ([`crate::engine::blocks::Ahead`]), on one thread as on several: the one-thread threshold
@@ -76,7 +76,6 @@ use crate::engine::wall_contacts::{self, WallPart, WallSide, WallSum};
 /// (`benches/schedule-ab.patch`); with it, ranges are faster at every size, so they are used at
 /// every size.
 pub const AHEAD_ON_THREADS_FROM: usize = blocks::PREFETCH_FROM;
-
 
 /// Per block, the sweep in which its drift was claimed and the one in which its particles
 /// drifted (`epoch`: sweeps so far). Kept between sweeps so that no sweep clears flags.
@@ -471,7 +470,9 @@ pub fn sweep<N: NormalLaw, T: TangentialLaw>(
     };
     let out = if threads <= 1 {
         worker()
-    } else if let Some(out) = crate::engine::fast::team::run_on_team(&worker, SweepOutcome::merge, threads) {
+    } else if let Some(out) =
+        crate::engine::fast::team::run_on_team(&worker, SweepOutcome::merge, threads)
+    {
         out
     } else {
         (0..threads)

@@ -19,12 +19,12 @@ use glam::DVec2;
 
 use crate::engine::diagnostics::Interrupted;
 
+use crate::engine::world::{Settings, World};
 use crate::model::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
 };
 use crate::model::particles::Particles;
 use crate::model::walls::Wall;
-use crate::engine::world::{Settings, World};
 
 /// One point of a work-precision curve.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]

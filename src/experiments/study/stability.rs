@@ -7,10 +7,10 @@ use glam::DVec2;
 
 use crate::engine::diagnostics::Interrupted;
 
+use crate::engine::world::{Settings, World};
 use crate::model::contact::{ContactLaw, LinearNormal, NormalModel};
 use crate::model::particles::Particles;
 use crate::model::walls::Wall;
-use crate::engine::world::{Settings, World};
 
 /// A disk of radius 1 mm pressed between two walls (overlap δ0 on each side) and displaced by
 /// δ0/100: a linear oscillator of stiffness 2k and dashpot 2γ whose contacts never open.
@@ -176,14 +176,14 @@ pub fn run_scene(path: &std::path::Path, stop: &AtomicBool) -> Result<SceneResul
     let mut warning = None;
     loop {
         if warning.is_none() {
-            warning = crate::engine::health::multi_contact_warning(&w, s.dt_critical);
+            warning = crate::engine::world::health::multi_contact_warning(&w, s.dt_critical);
         }
         if let Err(d) = w.check_health(0.05) {
             outcome = Outcome::Stopped(d.to_string());
             break;
         }
         max_overlap = max_overlap.max(w.worst_pair_overlap().0);
-        let z = crate::engine::health::coordination(
+        let z = crate::engine::world::health::coordination(
             w.particles.len(),
             &w.pairs.pairs,
             w.outcomes().iter().map(|o| o.overlap),

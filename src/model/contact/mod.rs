@@ -73,6 +73,115 @@ pub struct ContactLaw {
     pub friction: Option<CoulombFriction>,
 }
 
+/// A contact parameter that cannot be: which one (its scenario field), what is wrong, how to fix
+/// it. The one check of each parameter, shared by the scenario loader (which names the file and
+/// line) and the debugger's session (which refuses the command).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LawError {
+    /// The scenario field, e.g. `contact.kc`.
+    pub field: &'static str,
+    /// What is wrong.
+    pub problem: String,
+    /// How to fix it.
+    pub fix: String,
+}
+
+impl std::fmt::Display for LawError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {} ({})", self.field, self.problem, self.fix)
+    }
+}
+
+impl ContactLaw {
+    /// The law with the cohesive stiffness `kc` (N/m, ≥ 0; 0 switches cohesion off): Luding's
+    /// law only.
+    pub fn with_cohesion(&self, kc: f64) -> Result<ContactLaw, LawError> {
+        let NormalModel::Luding(n) = self.normal else {
+            return Err(LawError {
+                field: "contact.kc",
+                problem: "cohesion belongs to Luding's law, but law = \"linear\"".into(),
+                fix: "set law = \"luding\" with k1, k2 to use kc".into(),
+            });
+        };
+        let kc = check_cohesion(kc)?;
+        Ok(ContactLaw {
+            normal: NormalModel::Luding(LudingNormal::new(n.k1, n.k2, kc, n.gamma, n.phi_f)),
+            ..*self
+        })
+    }
+
+    /// The law with static and dynamic friction `mu_s`, `mu_d` (0 ≤ μd ≤ μs; μs = 0 switches
+    /// friction off, no tangential work). A law without friction so far takes `fallback`'s
+    /// spring and dashpot, or kt = 0.2·k2 (Luding 2008) without one.
+    pub fn with_friction(
+        &self,
+        mu_s: f64,
+        mu_d: f64,
+        fallback: Option<CoulombFriction>,
+    ) -> Result<ContactLaw, LawError> {
+        let (mu_s, mu_d) = check_friction(mu_s, mu_d)?;
+        let friction = (mu_s > 0.0).then(|| {
+            let base = self.friction.or(fallback).unwrap_or(CoulombFriction {
+                kt: 0.2 * self.normal.stiffest(),
+                gamma_t: 0.0,
+                mu_s,
+                mu_d,
+                load: FrictionLoad::NetPlusAdhesion,
+            });
+            CoulombFriction { mu_s, mu_d, ..base }
+        });
+        Ok(ContactLaw { friction, ..*self })
+    }
+}
+
+/// Checks a cohesive stiffness kc, N/m: finite and ≥ 0.
+pub fn check_cohesion(kc: f64) -> Result<f64, LawError> {
+    if kc.is_finite() && kc >= 0.0 {
+        return Ok(kc);
+    }
+    Err(LawError {
+        field: "contact.kc",
+        problem: format!(
+            "the cohesive stiffness must be zero or positive, got {}",
+            crate::model::units::short(kc)
+        ),
+        fix: "set `contact.kc` to a value ≥ 0 N/m (0: no cohesion)".into(),
+    })
+}
+
+/// Checks static and dynamic friction coefficients: finite, ≥ 0, μd ≤ μs.
+pub fn check_friction(mu_s: f64, mu_d: f64) -> Result<(f64, f64), LawError> {
+    use crate::model::units::short;
+    for (field, v, what) in [
+        ("contact.mu_s", mu_s, "static"),
+        ("contact.mu_d", mu_d, "dynamic"),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(LawError {
+                field,
+                problem: format!(
+                    "the {what} friction coefficient must be zero or positive, got {}",
+                    short(v)
+                ),
+                fix: format!("set `{field}` to a value ≥ 0"),
+            });
+        }
+    }
+    if mu_d > mu_s {
+        return Err(LawError {
+            field: "contact.mu_d",
+            problem: format!(
+                "mu_d = {} is larger than mu_s = {}",
+                short(mu_d),
+                short(mu_s)
+            ),
+            fix: "dynamic friction cannot exceed static friction: set mu_d ≤ mu_s (or mu for both)"
+                .into(),
+        });
+    }
+    Ok((mu_s, mu_d))
+}
+
 /// Runs `$body` with `$n` bound to the concrete normal law and `$t` to the concrete tangential
 /// law of `$law` (a [`ContactLaw`]), monomorphising the body for each combination.
 #[macro_export]

@@ -22,9 +22,9 @@ use rerun::{
 use super::{colour, mean_diameter, Display, Message, Snapshot};
 use crate::measure::fields::{self, BoxFrame, Neighbourhoods};
 
-use crate::watch::{Level, Phase};
-use crate::io::scenario::ColourField;
 use crate::engine::world::World;
+use crate::io::scenario::ColourField;
+use crate::watch::{Level, Phase};
 
 const COMPRESSIVE: [u8; 3] = [200, 40, 30];
 const TENSILE: [u8; 3] = [30, 110, 230];

@@ -25,12 +25,13 @@ use std::thread::JoinHandle;
 use anyhow::Context as _;
 use glam::DVec2;
 
-use crate::measure::box_state::{self as measure, BoxState};
-pub use crate::io::scenario::Display;
-use crate::io::scenario::Cadence;
-use crate::watch::{Context, Level, Monitor, Phase};
-use crate::io::scenario::Scenario;
 use crate::engine::world::World;
+use crate::io::scenario::Cadence;
+pub use crate::io::scenario::Display;
+use crate::io::scenario::Scenario;
+use crate::measure::box_state::{self as measure, BoxState};
+use crate::model::walls::BoxWalls;
+use crate::watch::{Context, Level, Monitor, Phase};
 
 pub use read::{read_rrd, RrdSummary};
 
@@ -153,16 +154,6 @@ pub fn logger_threads_started() -> u64 {
     LOGGER_THREADS.load(Ordering::Relaxed)
 }
 
-/// True when the walls are a box: left, right, bottom, top with inward normals +x, −x, +z, −z.
-pub(crate) fn is_box(w: &World) -> bool {
-    let n = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)];
-    w.walls.len() == 4
-        && w.walls
-            .iter()
-            .zip(n)
-            .all(|(wall, (x, y))| (wall.normal - DVec2::new(x, y)).length() < 1e-9)
-}
-
 impl Snapshot {
     fn capture(w: &World, context: &Context, dropped_so_far: u64) -> Self {
         SNAPSHOTS.fetch_add(1, Ordering::Relaxed);
@@ -188,7 +179,7 @@ impl Snapshot {
                 force: wall.force,
             })
             .collect();
-        let box_state = is_box(w).then(|| measure::measure_box(w));
+        let box_state = BoxWalls::of(&w.walls).map(|b| measure::measure_box(w, b));
         let frame = crate::measure::fields::BoxFrame::of_walls(&w.walls);
         Snapshot {
             step: w.step,
