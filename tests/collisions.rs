@@ -1,4 +1,4 @@
-//! Two-body normal collisions against the analytic solutions of contact-model.md §4.1 / §2.
+//! Two-body normal collisions against the analytic solutions of docs/contact-model.md §4.1 / §2.
 
 use crate::support::*;
 use dem::model::timestep;

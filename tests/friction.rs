@@ -73,7 +73,7 @@ fn a_sliding_disk_ends_rolling_at_two_thirds_of_its_speed() {
 #[test]
 fn steady_sliding_with_static_above_dynamic_friction_decelerates_at_mu_d_g() {
     // The paper's switch (slide while |f0| ≥ μd N) gives μd in steady sliding, not the
-    // (μs + μd)/2 sawtooth of a per-step reclassification (contact-model.md §3.3).
+    // (μs + μd)/2 sawtooth of a per-step reclassification (docs/contact-model.md §3.3).
     let (mu_s, mu_d, v0) = (0.5, 0.4, 0.1);
     let mut w = sliding_disk(mu_s, mu_d, v0);
     w.run(10_000).unwrap();

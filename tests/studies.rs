@@ -17,7 +17,7 @@ fn the_measured_stability_limit_of_a_contact_oscillation_matches_the_bound() {
 #[test]
 fn undamped_collisions_converge_at_second_order_and_damped_ones_at_first() {
     // Velocity Verlet is second order for the smooth spring force; the dashpot sees the
-    // half-step velocity v(t + Δt/2) (contact-model.md §4.7), an O(Δt) lag: first order.
+    // half-step velocity v(t + Δt/2) (docs/contact-model.md §4.7), an O(Δt) lag: first order.
     let res = [20.0, 40.0, 80.0, 160.0];
     let [tc, e] = accuracy::linear_collision(0.0, &res);
     assert!(

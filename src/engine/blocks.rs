@@ -12,17 +12,15 @@ use crate::model::contact::PackedHistory;
 pub const BLOCK: usize = 2048;
 
 /// From this many particles on (about 8 MB of state, beyond L2) the AVX-512 pair loop
-/// prefetches the j side of the pairs ahead: −6.5 % at N = 10⁶, none at 5·10⁴, +3 % at 1950
-/// where everything is in L2 (`benches/ab.sh`); with the j side's radius and spin as well,
-/// −1.5 % more at 10⁶.
+/// prefetches the j side of the pairs ahead; below it everything is in L2 and the prefetches
+/// only cost (measured: benches/LOG.md, "Measurements once kept in doc comments").
 pub(crate) const PREFETCH_FROM: usize = 20_000;
 
 /// Address ranges (start, end in bytes) that the AVX-512 pair loop asks into L2 as it goes, a
 /// few lines per group of pairs, spread over the whole block. [`crate::engine::fast::sweep`] gives it the
 /// kick state of the block the same thread sweeps next, so that the kick that follows finds its
-/// lines there instead of waiting for them (one thread: −9 to −11 % at 10⁶ disks, −0.3 to −1.7 %
-/// at 5·10⁴, `benches/ab.sh` with `--n 50000,1000000 --threads 1 --repeat 3`, 8 of 8 pairs
-/// faster at 10⁶; two threads: [`crate::engine::fast::sweep::AHEAD_ON_THREADS_FROM`]). Empty ranges
+/// lines there instead of waiting for them (measured: benches/LOG.md; on several threads from
+/// [`crate::engine::fast::sweep::AHEAD_ON_THREADS_FROM`]). Empty ranges
 /// ask for nothing. A prefetch reads nothing, so the addresses need only be computed, never
 /// valid.
 #[derive(Clone, Copy, Debug, Default)]

@@ -3,7 +3,7 @@
 //! Step n → n+1: v += F/m·Δt/2; x += v·Δt; forces at x(t+Δt) with the half-step velocity
 //! v(t+Δt/2) in the dashpots; v += F/m·Δt/2. This is MercuryDPM's
 //! integrateBefore/AfterForceComputation scheme, second order for smooth forces, and the scheme
-//! for which the stability bound ω0·Δt < 2(√(1+ζ²) − ζ) of contact-model.md §4.7 holds.
+//! for which the stability bound ω0·Δt < 2(√(1+ζ²) − ζ) of docs/contact-model.md §4.7 holds.
 
 use glam::DVec2;
 use rayon::prelude::*;

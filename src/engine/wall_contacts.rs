@@ -14,15 +14,10 @@
 //! wall contacts (wall by wall), then its own block's pairs, then the deferred shares, then
 //! gravity ([`crate::engine::forces`] gives the rest of that order). A wall's force, virial and deepest contact are summed per block in
 //! candidate order, and the blocks' sums then in block order: the same additions for any number
-//! of threads and on both paths, so results stay bit-identical. Until 2026-12-17 the walls came
-//! after the deferred shares in one serial pass over all candidates after the sweep: on two
-//! threads at 5·10⁴ disks that pass took 74–80 thousand cycles a step (4 % of the step, by the
-//! cycle counter), all on the main thread while the other waited, reading each candidate's
-//! state (six arrays) back from memory. Worked out in the sweep instead, one binary switching
-//! by an environment variable between the two (the serial pass after the sweep, and this),
-//! `dem bench --n N --threads T --repeat 3` in turns: two threads −5 % at 5·10⁴ (median of 8
-//! paired rounds; 7 faster), ±2 % at 10⁵, −7 % at 10⁶ (3 of 3); one thread −2 % at 5·10⁴ and
-//! ±0.5 % at 10⁶. A scene without walls pays nothing here.
+//! of threads and on both paths, so results stay bit-identical. Worked out in the sweep, a
+//! block's wall contacts find its state in the cache, and no serial pass after the sweep keeps
+//! one thread waiting for the other (measured: benches/LOG.md). A scene without walls pays
+//! nothing here.
 
 // `!(a < b)` on purpose: a NaN takes the not-touching branch, where it is flagged.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

@@ -22,7 +22,7 @@ pub struct Compression {
     pub fast_speed: f64,
     /// Area fraction at which stage 1 ends (well below jamming, ≈ 0.84 for these disks).
     pub switch_fraction: f64,
-    /// Relaxed when (kinetic + rotational energy) < this × elastic energy. Default 1e-4.
+    /// Relaxed when (kinetic + rotational energy) < this × elastic energy (`biaxial.relaxed_kinetic_ratio`, default 1e-2).
     pub kinetic_ratio: f64,
     /// ... and both wall stresses and both normal components of the contact-averaged stress are
     /// within this fraction of p. Default 1e-2.

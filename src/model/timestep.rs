@@ -1,4 +1,4 @@
-//! Analytic collision and stability formulas (contact-model.md §4.1, §4.7).
+//! Analytic collision and stability formulas (docs/contact-model.md §4.1, §4.7).
 
 use crate::model::contact::NormalModel;
 use crate::model::particles::DISK_INERTIA_FACTOR;
@@ -44,7 +44,9 @@ pub fn tangential_effective_mass(m12: f64) -> f64 {
 /// Collision of a normal law at impact speed `v0` (m/s), by integrating the 1D two-body problem
 /// finely with the law itself: `(t_c, e_n)`. For the linear law prefer [`linear_collision`]
 /// (exact); for Luding's law with γn = 0 and kc = 0 the exact answers are
-/// t_c = (π/2)(1/ω1 + 1/ω2) and e_n = √(k1/k2). `e_n = 0` when the pair sticks.
+/// e_n = √(k1/k2) and t_c = (π/2)(1/ω1 + 1/ω2) + δ0/(e_n v0): a quarter period loading on k1,
+/// a quarter period unloading on k2, then force-free flight through the plastic overlap
+/// δ0 = (1 − k1/k2) δmax at the exit speed. `e_n = 0` when the pair sticks.
 pub fn simulate_collision(law: &NormalModel, m12: f64, a12: f64, v0: f64) -> (f64, f64) {
     use crate::model::contact::NormalLaw;
     let k = law.stiffest();

@@ -11,11 +11,9 @@ use glam::DVec2;
 pub enum Encoding {
     /// The scalar loop for baseline x86-64 (SSE2), or the target's default elsewhere.
     Baseline,
-    /// The scalar loop VEX-encoded (AVX2): three-operand instructions, fewer register copies;
-    /// about 5 % faster than the baseline at N = 1950 (`benches/ab.sh`).
+    /// The scalar loop VEX-encoded (AVX2): three-operand instructions, fewer register copies.
     Avx2,
-    /// Eight pairs at a time in AVX-512 registers (the `lanes` module): about 22 % faster than
-    /// the AVX2 loop at N = 1950.
+    /// Eight pairs at a time in AVX-512 registers (the `lanes` module).
     Avx512,
 }
 

@@ -8,6 +8,7 @@
 pub mod encoding;
 pub mod kick_lanes;
 pub mod pair_lanes;
+pub mod schedule;
 pub mod sweep;
 pub mod team;
 
@@ -56,8 +57,8 @@ impl Kernels {
     ///
     /// The particles go in chunks of [`MIN_LEN`] (over the threads when there are several), each
     /// through loops over plain f64 arrays — with AVX-512 when the CPU has it and
-    /// [`crate::engine::fast::encoding::Encoding`] allows it (the translation written out four disks at a time:
-    /// median −4.5 % per particle-step at 1950 disks, −1.6 % at 10⁵, `benches/ab.sh`), the same
+    /// [`crate::engine::fast::encoding::Encoding`] allows it (the translation written out four
+    /// disks at a time; benches/LOG.md), the same
     /// operations either way (a maximum does not depend on the order it is taken in), so the result
     /// is too.
     pub fn kick_drift(&self, p: &mut Particles, dt: f64, rotation: bool, kicks: u32) -> f64 {
@@ -155,7 +156,7 @@ impl Kernels {
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     deferred: Vec<Vec<Deferred>>,
-    progress: sweep::Progress,
+    progress: schedule::Progress,
 }
 
 impl Workspace {
@@ -163,7 +164,7 @@ impl Workspace {
     pub(crate) fn parts(
         &mut self,
         blocks: usize,
-    ) -> (&mut Vec<Vec<Deferred>>, &mut sweep::Progress) {
+    ) -> (&mut Vec<Vec<Deferred>>, &mut schedule::Progress) {
         self.deferred.resize_with(blocks, Vec::new);
         self.progress.resize(blocks);
         (&mut self.deferred, &mut self.progress)

@@ -155,7 +155,7 @@ impl Block<'_> {
                         _mm_prefetch::<_MM_HINT_T0>(vx.wrapping_add(2 * j) as *const i8);
                         _mm_prefetch::<_MM_HINT_T0>(f as *const i8);
                         // Radius and spin too: the radius gather was the loop's largest stall
-                        // at 10⁶ by perf samples; −1.5 % there, 11 of 12 pairs faster.
+                        // at 10⁶ (benches/LOG.md).
                         _mm_prefetch::<_MM_HINT_T0>(ap.wrapping_add(j) as *const i8);
                         _mm_prefetch::<_MM_HINT_T0>(wp.wrapping_add(j) as *const i8);
                     }

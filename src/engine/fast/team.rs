@@ -2,15 +2,10 @@
 //!
 //! Between two sweeps the main thread does the serial part of a step (walls, checks), and
 //! rayon's idle worker goes to sleep after a few dozen rounds; the next sweep then wakes it
-//! through the kernel. Measured with rayon-core patched to spin longer, one binary switching
-//! by an environment variable, two-thread runs in turns (2026-12-15): the wake-ups cost steps
-//! 3.5 % at 5·10⁴ disks, 5 % at 10⁵, 4 % at 10⁶. Rayon has no setting for it, so for the length
-//! of [`crate::engine::world::World::run`] the sweep's other workers are threads of this team, which
-//! spin (yielding the core) until the main thread publishes the next sweep. Against rayon's
-//! workers, one binary switching by an environment variable, `dem bench --n N --threads 2
-//! --repeat 3` in turns (2026-12-15, 23:22–23:30 UTC, every team run faster than every rayon
-//! run at each size): 10⁴ disks −16 % (medians 15.3 against 18.1 ns), 5·10⁴ −9 % (14.6 against
-//! 16.1), 10⁵ −10 % (14.4 against 16.1), 10⁶ −7 % (17.9 against 19.1). The neighbour rebuild's
+//! through the kernel, a cost of several percent of a step (benches/LOG.md). Rayon has no
+//! setting for it, so for the length of [`crate::engine::world::World::run`] the sweep's other
+//! workers are threads of this team, which spin (yielding the core) until the main thread
+//! publishes the next sweep. The neighbour rebuild's
 //! parallel passes run on the team too ([`map`]); the few other steps that do not sweep (the
 //! first of a run, those that may need a rebuild) run their passes on rayon, with the helpers
 //! yielding to it.
@@ -18,12 +13,8 @@
 //! A helper joins a sweep only while the main thread is still on its own share: once that is
 //! done the sweep is closed, and only the helpers that joined are waited for; a late one (its
 //! core given to another program for a time slice) skips it, and the workers that came did its
-//! part (`block_pass`: whoever runs out of work takes the blocks left). Waiting for every
-//! helper made a shared machine costly: with a background build (two compilers at nice 10)
-//! two-thread steps at 5·10⁴ disks took 77–89 ns, three times one thread's 27–28 ns; closed
-//! sweeps 37–41 ns (one binary switching by an environment variable, `dem bench --n 50000
-//! --threads 2 --repeat 3` in turns, 2026-12-18); on a quiet machine the same (medians 16.4
-//! against 17.0 ns at 5·10⁴, 21.0 and 21.0 at 10⁶).
+//! part (the sweep: whoever runs out of work takes the blocks left). Waiting for every helper
+//! made a shared machine costly (benches/LOG.md): a helper that lost its core held the sweep.
 //!
 //! The team changes who runs a worker, not what it does: results are the same bit for bit
 //! (the sweep is bit-identical for any thread count and any interleaving).
@@ -114,10 +105,9 @@ pub fn run_on_team(job: Job<'_>, merge: Merge, participants: usize) -> Option<Sw
 /// `f` applied to each of `items`, the results in the items' order, on the current team's
 /// threads (this one and its helpers, each taking the next item as it comes free) or, where
 /// this thread has no team, on rayon's. Inside a [`crate::engine::world::World::run`] rayon's second
-/// worker would compete for a core with a helper that spins for the next sweep: on two
-/// threads the neighbour rebuild's candidate search took 163–181 ns per disk at 5·10⁴ inside
-/// a run, as on one thread (165–181), against 113–122 outside a run (a timing experiment,
-/// 2026-12-18). `f` must not use rayon itself (a helper is not one of rayon's threads).
+/// worker would compete for a core with a helper that spins for the next sweep (the rebuild
+/// ran at one thread's speed; benches/LOG.md). `f` must not use rayon itself (a helper is not
+/// one of rayon's threads).
 pub fn map<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync) -> Vec<T> {
     use rayon::prelude::*;
     let team = CURRENT.with(|c| c.get());

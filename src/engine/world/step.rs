@@ -150,10 +150,8 @@ impl World {
     }
 
     /// True when this world's steps may sweep: over several blocks, where the sweep pays (one
-    /// pass of memory traffic less, and on several threads one barrier less: −5 to −15 % at
-    /// 5·10⁴–10⁶ disks on two threads; on one thread, since each block's touching pairs come
-    /// first, −5 % at 5·10⁴–10⁶ with the two builds side by side and −7 to −16 % at 10⁵ alone).
-    /// One block is in the cache anyway.
+    /// pass of memory traffic less, and on several threads one barrier less; measured:
+    /// benches/LOG.md). One block is in the cache anyway.
     fn sweeps(&self) -> bool {
         self.particles.len() > blocks::BLOCK
     }

@@ -2,7 +2,7 @@
 //! `World` at time steps over two decades and its error against the exact value is measured
 //! together with the wall-clock time of the run.
 //!
-//! Scenes (contact-model.md §4):
+//! Scenes (docs/contact-model.md §4):
 //! * linear spring–dashpot collision: duration t_c and restitution e_n (§4.1, exact formulas);
 //! * Luding collision without damping: restitution √(k1/k2), and with cohesion the most
 //!   attractive force f_min = −kc k2 δ0/(k2 + kc), δ0 = (1 − k1/k2) δmax, δmax = v0 √(m12/k1);

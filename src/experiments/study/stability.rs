@@ -1,5 +1,5 @@
 //! Stability: the measured limit of a contact oscillation against the bound of
-//! contact-model.md §4.7, ω0 Δt < 2(√(1 + ζ²) − ζ).
+//! docs/contact-model.md §4.7, ω0 Δt < 2(√(1 + ζ²) − ζ).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -2,7 +2,7 @@
 //!
 //! Each law is a type implementing [`NormalLaw`]; the force loop is generic over it, so a scene
 //! with the linear law compiles to a loop without any history or branch logic of Luding's law.
-//! Symbols and sections (§) refer to `contact-model.md`.
+//! Symbols and sections (§) refer to docs/contact-model.md.
 
 #[cfg(target_arch = "x86_64")]
 use crate::simd::lanes::V8;
