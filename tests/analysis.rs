@@ -55,7 +55,37 @@ fn the_summary_reads_peak_slopes_and_plateau_off_the_curves() {
         })
         .collect();
     let s = summarize(&rows);
-    assert!((s.peak_deviator - 100.0).abs() < 1e-9 && (s.peak_strain - 0.03).abs() < 1e-9);
+    assert!((s.peak_deviator_raw - 100.0).abs() < 1e-9 && (s.peak_strain_raw - 0.03).abs() < 1e-9);
+    // The peak of the window average: a triangle rising at a = 100/0.03 and falling at b = 1000
+    // per unit strain, averaged over w = 2h, peaks where both ends of the window see the same
+    // value, u = h(a − b)/(a + b) after the apex, at M = 100 − h·ab/(a + b), the ends at
+    // f_end = 100 − 2h·ab/(a + b). The rows are a grid of dx = 1e-4, so the window holds
+    // w/dx + 1 rows, whose plain mean is the trapezoid rule's (exact on each linear piece) plus
+    // one more end value: (w·M + dx·f_end)/(w + dx).
+    let (a, b, h) = (
+        100.0 / 0.03,
+        1000.0,
+        0.5 * dem::measure::analysis::PEAK_WINDOW,
+    );
+    let (m, f_end, dx) = (
+        100.0 - h * a * b / (a + b),
+        100.0 - 2.0 * h * a * b / (a + b),
+        1e-4,
+    );
+    let exact = (2.0 * h * m + dx * f_end) / (2.0 * h + dx);
+    assert!(
+        (s.peak_deviator - exact).abs() < 1e-3,
+        "{} against {exact}",
+        s.peak_deviator
+    );
+    let u = h * (a - b) / (a + b);
+    assert!(
+        (s.peak_strain - (0.03 + u)).abs() <= 1e-4,
+        "{}",
+        s.peak_strain
+    );
+    assert!((s.peak_sigma_zz - s.peak_sigma_xx - s.peak_deviator).abs() < 1e-9);
+    assert!((s.peak_sigma_xx - 100.0).abs() < 1e-9);
     assert!(
         (s.initial_volumetric_slope + 0.59).abs() < 1e-9,
         "{}",

@@ -55,7 +55,7 @@ fn contact_stress_equals_wall_stress_in_a_relaxed_packing() {
 fn the_virial_of_a_packing_at_rest_under_gravity_equals_weight_times_height_of_the_centre_of_mass()
 {
     // Settle the prepared packing under gravity with the lid lifted off: V·σzz = W·z_cm
-    // (the floor at z = 0 carries the weight; contact-model.md §5.2).
+    // (the floor at z = 0 carries the weight; docs/contact-model.md §5.2).
     let s = Scenario::load(data("small-biaxial.toml")).unwrap();
     let mut w =
         biaxial::prepared(&s, &scratch("virial"), &dem::engine::diagnostics::NEVER).unwrap();
@@ -248,4 +248,72 @@ fn two_shards_merged_equal_the_whole_sweep() {
             "{png} is a real image"
         );
     }
+}
+
+#[test]
+fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
+    // The same pipeline as `dem paper` (five figure sweeps, two seeds each, fits with bootstrap
+    // intervals, the agreement table, the figures), on 120 disks and 10 % of strain.
+    let out = scratch("paper-tiny");
+    let stop = AtomicBool::new(false);
+    let table = dem::experiments::paper::run(&data("paper-tiny"), &out, None, &stop).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.join("agreement.md")).unwrap(),
+        table
+    );
+    for (row, interval) in [
+        ("area fraction after preparation (bulk), p = 20 N/m", "±"),
+        ("area fraction after preparation (bulk), p = 500 N/m", "±"),
+        ("friction angle, μ = 0.5", "["),
+        ("flow-function slope tan φ, μ = 0.5", "["),
+        ("macroscopic cohesion, μ = 0.5, kc = 0", "["),
+        ("friction angle, μ = 0 ", "["),
+        ("initial slope", "±"),
+        ("dilatancy slope, μ = 0, p = 100", "±"),
+        ("dilatancy slope, μ = 0, p = 500", "±"),
+        ("dilatancy slope, μ = 1, p = 200", "±"),
+        ("macroscopic cohesion against kc/k2", "["),
+        ("peak σzz − σxx against kc", "±"),
+        ("peak σzz − σxx against μ", "±"),
+    ] {
+        let line = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {row}")))
+            .unwrap_or_else(|| panic!("the table has no row `{row}`:\n{table}"));
+        assert!(
+            line.contains(interval),
+            "`{row}` without its interval: {line}"
+        );
+        assert!(!line.contains("NaN") && !line.contains("inf"), "{line}");
+    }
+    // Every point has its two realisations, with different packings.
+    let fits: dem::measure::ensemble::Fits = serde_json::from_str(
+        &std::fs::read_to_string(out.join("fig6-7-pressure-mu05").join("fits.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(fits.points.len(), 2);
+    for p in &fits.points {
+        assert_eq!(
+            p.runs,
+            [format!("{}-s01", p.name), format!("{}-s02", p.name)]
+        );
+        assert!(p.peak_deviator.n == 2 && p.peak_deviator.sd > 0.0, "{p:?}");
+        assert!(
+            p.area_fraction_bulk.mean > p.area_fraction_prepared.mean,
+            "{p:?}"
+        );
+    }
+    let g = &fits.groups[0];
+    assert_eq!(g.fit.circles.len(), 4);
+    let [lo, hi] = g.interval.friction_angle_deg_95.unwrap();
+    assert!(lo <= g.fit.friction_angle_deg && g.fit.friction_angle_deg <= hi);
+    for png in ["peaks.png", "peak_definition.png", "mohr.png"] {
+        let bytes = std::fs::read(out.join("fig6-7-pressure-mu05").join(png)).unwrap();
+        assert!(
+            bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"),
+            "{png}"
+        );
+    }
+    let bytes = std::fs::read(out.join("fig5-mohr-cohesion").join("cohesion.png")).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG"));
 }

@@ -47,6 +47,7 @@ period = 0.01
 wall_mass = 2e-5
 wall_damping = 0.5
 preparation_speed = 0.1
+preparation_wall_mass = 3e-5
 relaxed_kinetic_ratio = 1e-2
 preparation_max_time = 0.5
 [recording]
@@ -225,8 +226,8 @@ fn every_scenario_field_changes_the_preparation_key_or_provably_does_not_change_
         "particles.generate.region",
         "particles.generate.speed",
         "biaxial.pressure",
-        "biaxial.wall_mass",
         "biaxial.preparation_speed",
+        "biaxial.preparation_wall_mass",
         "biaxial.relaxed_kinetic_ratio",
         "biaxial.preparation_max_time",
     ] {
@@ -235,8 +236,10 @@ fn every_scenario_field_changes_the_preparation_key_or_provably_does_not_change_
             "`{f}` should change the preparation key; changed: {changed:?}"
         );
     }
-    // … and the loading's own parameters are shared (one preparation per packing).
+    // … and the loading's own parameters are shared (one preparation per packing), the side
+    // wall's mass too when the preparation has walls of its own mass.
     for f in [
+        "biaxial.wall_mass",
         "contact.kc",
         "contact.mu",
         "contact.kt",
@@ -248,6 +251,14 @@ fn every_scenario_field_changes_the_preparation_key_or_provably_does_not_change_
             "`{f}` should share the preparation; shared: {shown_irrelevant:?}"
         );
     }
+    // Without `preparation_wall_mass` the preparation's walls have the loading's mass.
+    let mut own = base_value.clone();
+    own["biaxial"]["preparation_wall_mass"] = Value::Null;
+    assert_ne!(
+        biaxial::preparation_key(&scenario(&own)),
+        biaxial::preparation_key(&scenario(&mutated(&own, "biaxial.wall_mass"))),
+        "`biaxial.wall_mass` sets the preparation's walls when preparation_wall_mass is not given"
+    );
 }
 
 #[test]

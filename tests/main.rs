@@ -1,5 +1,5 @@
 //! One integration-test binary (keeps link time down); each module tests one area against
-//! analytic answers (contact-model.md) or exact identities.
+//! analytic answers (docs/contact-model.md) or exact identities.
 
 mod support;
 
@@ -10,6 +10,7 @@ mod cli;
 mod collisions;
 mod determinism;
 mod energy;
+mod ensemble;
 mod faults;
 mod fields;
 mod friction;

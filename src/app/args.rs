@@ -83,6 +83,9 @@ pub enum Command {
         /// (or the last shard) fits once every run is done. Runs already done are skipped.
         #[arg(long, value_parser = crate::experiments::sweep::parse_shard)]
         shard: Option<(usize, usize)>,
+        /// Realisations (seeds of the placement) of every run, over the file's `seeds`.
+        #[arg(long, value_parser = at_least_one::<u32>)]
+        seeds: Option<u32>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -96,6 +99,9 @@ pub enum Command {
         /// Output folder.
         #[arg(long, default_value = "out/paper")]
         out: PathBuf,
+        /// Realisations of every run, over the sweep files' `seeds`.
+        #[arg(long, value_parser = at_least_one::<u32>)]
+        seeds: Option<u32>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,

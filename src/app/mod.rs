@@ -99,13 +99,15 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             sweep,
             out,
             shard,
+            seeds,
             threads,
-        } => run::sweep(&sweep, &out, shard, threads),
+        } => run::sweep(&sweep, &out, shard, seeds, threads),
         Command::Paper {
             scenarios,
             out,
+            seeds,
             threads,
-        } => run::paper(&scenarios, &out, threads),
+        } => run::paper(&scenarios, &out, seeds, threads),
         Command::Study { which, out } => run::study(which, &out),
         Command::Bench {
             n,

@@ -73,9 +73,10 @@ pub(crate) fn sweep(
     sweep: &Path,
     out: &Path,
     shard: Option<(usize, usize)>,
+    seeds: Option<u32>,
     threads: Option<usize>,
 ) -> anyhow::Result<ExitCode> {
-    let sweep = crate::experiments::sweep::load(sweep)?;
+    let sweep = crate::experiments::sweep::load_with_seeds(sweep, seeds)?;
     let stop = install_ctrlc();
     let pool = thread_pool(threads)?;
     let report =
@@ -84,9 +85,13 @@ pub(crate) fn sweep(
     match report.fits {
         Some(f) => {
             for g in &f.groups {
+                let ci = |v: Option<[f64; 2]>| {
+                    v.map_or(String::new(), |[a, b]| format!(" [{a:.2}, {b:.2}]"))
+                };
                 println!(
-                    "μ = {:<5} kc/k2 = {:<6.3} φ = {:6.2}°  tan φ = {:.3}  sin φ = {:.3}  c = {:.3} N/m  ({} circles)",
-                    g.mu, g.kc_over_k2, g.fit.friction_angle_deg, g.fit.slope_tan_phi, g.fit.sin_phi, g.fit.cohesion, g.fit.circles.len()
+                    "μ = {:<5} kc/k2 = {:<6.3} φ = {:6.2}°{}  tan φ = {:.3}  c = {:.3} N/m{}  ({} circles)",
+                    g.mu, g.kc_over_k2, g.fit.friction_angle_deg, ci(g.interval.friction_angle_deg_95),
+                    g.fit.slope_tan_phi, g.fit.cohesion, ci(g.interval.cohesion_95), g.fit.circles.len()
                 );
             }
             eprintln!("wrote {}/fits.json and the figures", out.display());
@@ -103,16 +108,19 @@ pub(crate) fn sweep(
 pub(crate) fn paper(
     scenarios: &Path,
     out: &Path,
+    seeds: Option<u32>,
     threads: Option<usize>,
 ) -> anyhow::Result<ExitCode> {
     let stop = install_ctrlc();
     let pool = thread_pool(threads)?;
-    let table = pool.install(|| crate::experiments::paper::run(scenarios, out, &stop))?;
+    let started = std::time::Instant::now();
+    let table = pool.install(|| crate::experiments::paper::run(scenarios, out, seeds, &stop))?;
     print!("{table}");
     eprintln!(
-        "wrote {}/agreement.md; figures in {}/<sweep>/*.png",
+        "wrote {}/agreement.md; figures in {}/<sweep>/*.png ({:.0} s)",
         out.display(),
-        out.display()
+        out.display(),
+        started.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
 }

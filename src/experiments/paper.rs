@@ -8,8 +8,8 @@ use std::sync::atomic::AtomicBool;
 use rayon::prelude::*;
 
 use crate::experiments::sweep;
-use crate::measure::analysis::Fits;
-use crate::measure::analysis::Summary;
+use crate::measure::ensemble::{Fits, Group};
+use crate::measure::ensemble::{PointStats, Stat};
 
 /// The figure sweeps, by file stem in `scenarios/paper/`.
 pub const SWEEPS: [&str; 5] = [
@@ -22,10 +22,15 @@ pub const SWEEPS: [&str; 5] = [
 
 /// Runs every figure sweep (all at once, all cores) into `out/<sweep>/` and returns the
 /// agreement table (markdown), also written to `out/agreement.md`.
-pub fn run(dir: &Path, out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
+pub fn run(
+    dir: &Path,
+    out: &Path,
+    seeds: Option<u32>,
+    stop: &AtomicBool,
+) -> anyhow::Result<String> {
     let sweeps: Vec<sweep::Sweep> = SWEEPS
         .iter()
-        .map(|s| sweep::load(&dir.join(format!("{s}.toml"))))
+        .map(|s| sweep::load_with_seeds(&dir.join(format!("{s}.toml")), seeds))
         .collect::<anyhow::Result<_>>()?;
     let fits: Vec<Fits> = sweeps
         .par_iter()
@@ -47,16 +52,38 @@ pub fn run(dir: &Path, out: &Path, stop: &AtomicBool) -> anyhow::Result<String> 
     Ok(table)
 }
 
-fn run_named<'a>(f: &'a Fits, name: &str) -> Option<&'a Summary> {
-    f.runs.iter().find(|(n, _)| n == name).map(|(_, s)| s)
+fn point<'a>(f: &'a Fits, name: &str) -> Option<&'a PointStats> {
+    f.points.iter().find(|p| p.name == name)
 }
 
-/// The markdown table from the fits of [`SWEEPS`] (in that order).
+/// `φ [lo, hi]` or `φ ± sd`, from a group's fit and its bootstrap.
+fn angle(g: &Group) -> String {
+    match g.interval.friction_angle_deg_95 {
+        Some([lo, hi]) => format!("{:.1}° [{lo:.1}, {hi:.1}]", g.fit.friction_angle_deg),
+        None => format!(
+            "{:.1}° (one realisation per point)",
+            g.fit.friction_angle_deg
+        ),
+    }
+}
+
+fn cohesion(g: &Group) -> String {
+    match g.interval.cohesion_95 {
+        Some([lo, hi]) => format!("{:.1} N/m [{lo:.1}, {hi:.1}]", g.fit.cohesion),
+        None => format!("{:.1} N/m", g.fit.cohesion),
+    }
+}
+
+/// The markdown table from the fits of [`SWEEPS`] (in that order): every quantity as the mean
+/// over realisations ± the half width of its 95 % interval (Student's t over seeds), the fits'
+/// φ and c with their bootstrap 95 % intervals in brackets.
 pub fn agreement(fits: &[Fits]) -> String {
-    let (pressure, cohesion, fig3, fig4, friction) =
-        (&fits[0], &fits[1], &fits[2], &fits[3], &fits[4]);
+    let (pressure, coh, fig3, fig4, friction) = (&fits[0], &fits[1], &fits[2], &fits[3], &fits[4]);
     let mut t = String::new();
-    let _ = writeln!(t, "| quantity | paper | dem | from |");
+    let _ = writeln!(
+        t,
+        "| quantity | paper | dem (mean ± 95 % interval) | from |"
+    );
     let _ = writeln!(t, "|---|---|---|---|");
     let paper_phi = [
         (20, "0.849"),
@@ -66,44 +93,55 @@ pub fn agreement(fits: &[Fits]) -> String {
         (500, "0.864"),
     ];
     for (p, paper) in paper_phi {
-        if let Some(s) = run_named(pressure, &format!("p{p:03}")) {
-            let _ = writeln!(t, "| area fraction after preparation, p = {p} N/m | {paper} | {:.3} | fig6-7 p{p:03} |", s.area_fraction_prepared);
+        if let Some(s) = point(pressure, &format!("p{p:03}")) {
+            let _ = writeln!(t, "| area fraction after preparation (bulk), p = {p} N/m | {paper} | {} (box average {:.3}) | fig6-7 p{p:03} |", s.area_fraction_bulk.show(4), s.area_fraction_prepared.mean);
         }
     }
     if let Some(g) = pressure.groups.first() {
         let _ = writeln!(
             t,
-            "| friction angle, μ = 0.5 | 30.5° | {:.1}° | fig6-7, {} circles |",
-            g.fit.friction_angle_deg,
+            "| friction angle, μ = 0.5 | 30.5° | {} | fig6-7, {} circles |",
+            angle(g),
             g.fit.circles.len()
         );
+        let tan = |d: f64| d.to_radians().tan();
+        let slope = match g.interval.friction_angle_deg_95 {
+            Some([lo, hi]) => format!(
+                "{:.3} [{:.3}, {:.3}]",
+                g.fit.slope_tan_phi,
+                tan(lo),
+                tan(hi)
+            ),
+            None => format!("{:.3}", g.fit.slope_tan_phi),
+        };
         let _ = writeln!(
             t,
-            "| flow-function slope tan φ, μ = 0.5 | 0.588 | {:.3} | fig6-7 |",
-            g.fit.slope_tan_phi
+            "| flow-function slope tan φ, μ = 0.5 | 0.588 | {slope} | fig6-7 |"
         );
         let _ = writeln!(
             t,
-            "| macroscopic cohesion, μ = 0.5, kc = 0 | 0 | {:.2} N/m | fig6-7 |",
-            g.fit.cohesion
+            "| macroscopic cohesion, μ = 0.5, kc = 0 | 0 | {} | fig6-7 |",
+            cohesion(g)
         );
     }
-    if let Some(g) = cohesion.groups.iter().find(|g| g.kc == 0.0) {
+    if let Some(g) = coh.groups.iter().find(|g| g.kc == 0.0) {
         let _ = writeln!(
             t,
-            "| friction angle, μ = 0 | ≈ 13° | {:.1}° | fig5, kc = 0 |",
-            g.fit.friction_angle_deg
+            "| friction angle, μ = 0 | ≈ 13° | {} | fig5, kc = 0 |",
+            angle(g)
         );
     }
-    let slopes: Vec<f64> = pressure
-        .runs
-        .iter()
+    let slopes: Vec<f64> = (pressure.runs.iter())
         .map(|(_, s)| s.initial_volumetric_slope)
         .collect();
     if !slopes.is_empty() {
-        let m = slopes.iter().sum::<f64>() / slopes.len() as f64;
-        let sd = (slopes.iter().map(|v| (v - m).powi(2)).sum::<f64>() / slopes.len() as f64).sqrt();
-        let _ = writeln!(t, "| initial slope dε_v/d(−ε_zz) | −0.59 | {m:.2} ± {sd:.2} (ν₂D = {:.2}) | fig6-7, mean over p |", 1.0 + m);
+        let st = Stat::of(&slopes);
+        let _ = writeln!(
+            t,
+            "| initial slope dε_v/d(−ε_zz) | −0.59 | {} (ν₂D = {:.2}) | fig6-7, every run |",
+            st.show(2),
+            1.0 + st.mean
+        );
     }
     for (f, name, paper, label) in [
         (fig3, "kc000000", "+0.4", "dilatancy slope, μ = 0, p = 100"),
@@ -116,41 +154,43 @@ pub fn agreement(fits: &[Fits]) -> String {
         ),
         (friction, "mu050", "—", "dilatancy slope, μ = 0.5, p = 200"),
     ] {
-        if let Some(s) = run_named(f, name) {
+        if let Some(s) = point(f, name) {
             let _ = writeln!(
                 t,
-                "| {label} | {paper} | {:+.2} | {} |",
-                s.dilatancy_slope, name
+                "| {label} | {paper} | {} | {name} |",
+                s.dilatancy_slope.show(2)
             );
         }
     }
-    let coh: Vec<String> = cohesion
-        .groups
-        .iter()
-        .map(|g| format!("{:.2} → {:.1} N/m", g.kc_over_k2, g.fit.cohesion))
+    let c: Vec<String> = (coh.groups.iter())
+        .map(|g| format!("{:.2}: {}", g.kc_over_k2, cohesion(g)))
         .collect();
-    if !coh.is_empty() {
-        let _ = writeln!(t, "| macroscopic cohesion against kc/k2 (μ = 0) | grows with kc, like x/(1+x) | {} | fig5 |", coh.join("; "));
+    if !c.is_empty() {
+        let _ = writeln!(t, "| macroscopic cohesion against kc/k2 (μ = 0) | grows with kc, like x/(1+x) | {} | fig5 |", c.join("; "));
+        let a: Vec<String> = (coh.groups.iter())
+            .map(|g| format!("{:.2}: {}", g.kc_over_k2, angle(g)))
+            .collect();
+        let _ = writeln!(
+            t,
+            "| friction angle against kc/k2 (μ = 0) | — | {} | fig5 |",
+            a.join("; ")
+        );
     }
-    let peaks: Vec<String> = fig3
-        .runs
-        .iter()
-        .map(|(n, s)| format!("{n}: {:.0}", s.peak_deviator))
-        .collect();
+    let peaks = |f: &Fits| -> String {
+        (f.points.iter())
+            .map(|p| format!("{}: {}", p.name, p.peak_deviator.show(0)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let _ = writeln!(
         t,
         "| peak σzz − σxx against kc, μ = 0, p = 100 (N/m) | grows with kc | {} | fig3 |",
-        peaks.join(", ")
+        peaks(fig3)
     );
-    let peaks: Vec<String> = friction
-        .runs
-        .iter()
-        .map(|(n, s)| format!("{n}: {:.0}", s.peak_deviator))
-        .collect();
     let _ = writeln!(
         t,
         "| peak σzz − σxx against μ, p = 200 (N/m) | grows with μ | {} | fig8 |",
-        peaks.join(", ")
+        peaks(friction)
     );
     t
 }

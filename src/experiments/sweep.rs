@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 use crate::experiments::biaxial;
 use crate::io::error::BadInput;
 use crate::io::scenario::{Scenario, ScenarioSpec};
-use crate::measure::analysis::{self, Fits, Group, Summary};
+use crate::measure::analysis::{self, Summary};
+use crate::measure::ensemble::{Fits, Group};
 use crate::model::contact::NormalModel;
 use crate::model::units::short_numbers;
 
@@ -25,6 +26,10 @@ pub struct SweepSpec {
     pub title: String,
     /// The biaxial scenario the runs modify, relative to the sweep file.
     pub base: PathBuf,
+    /// Realisations of every run: each [[run]] becomes `seeds` runs named `<name>-s01` … that
+    /// differ only in the seed of the particle placement (the run's `seed`, or the base's, then
+    /// the next ones). Default 1: the run as written. `--seeds` overrides it.
+    pub seeds: Option<u32>,
     /// The runs.
     #[serde(rename = "run")]
     pub runs: Vec<RunSpec>,
@@ -58,12 +63,23 @@ pub struct Sweep {
     pub spec: SweepSpec,
     /// One scenario per run, in file order.
     pub scenarios: Vec<Scenario>,
+    /// Per run (of `spec.runs`, after the expansion into seeds), the name of the [[run]] it
+    /// realises: the point of the sweep whose statistics it enters.
+    pub points: Vec<String>,
 }
+
+/// The most realisations a sweep's point may have.
+pub const MAX_SEEDS: u32 = 1000;
 
 /// Reads a sweep file and checks every run's scenario.
 pub fn load(path: &Path) -> anyhow::Result<Sweep> {
+    load_with_seeds(path, None)
+}
+
+/// [`load`], with `seeds` realisations of every run when given (`--seeds`, over the file's).
+pub fn load_with_seeds(path: &Path, seeds: Option<u32>) -> anyhow::Result<Sweep> {
     // Every error here is the sweep file's (or its base's): bad input.
-    read(path).map_err(|e| BadInput(format!("{e:#}")).into())
+    read(path, seeds).map_err(|e| BadInput(format!("{e:#}")).into())
 }
 
 /// `path:line: message` of a TOML error (the line of its span, when it has one).
@@ -77,9 +93,9 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
     }
 }
 
-fn read(path: &Path) -> anyhow::Result<Sweep> {
+fn read(path: &Path, seeds_flag: Option<u32>) -> anyhow::Result<Sweep> {
     let text = crate::io::output::read_input(path, "sweep file")?;
-    let spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", toml_error(path, &text, &e)))?;
+    let mut spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", toml_error(path, &text, &e)))?;
     anyhow::ensure!(
         !spec.runs.is_empty(),
         "{}: no [[run]] tables: nothing to sweep\n  fix: add [[run]] tables, each with a name and any of pressure, mu, kc, period, final_strain, seed",
@@ -104,7 +120,19 @@ fn read(path: &Path) -> anyhow::Result<Sweep> {
             path.display()
         )
     };
+    let seeds = seeds_flag.or(spec.seeds).unwrap_or(1);
+    if !(1..=MAX_SEEDS).contains(&seeds) {
+        let problem = format!("seeds = {seeds}: a point needs 1 to {MAX_SEEDS} realisations");
+        let fix = "give seeds (or --seeds) between 1 and 1000; 4 give φ to about ±1° at 1950 disks";
+        return Err(match seeds_flag {
+            Some(_) => anyhow::anyhow!("--seeds {seeds}: {problem}\n  fix: {fix}"),
+            None => err("seeds", problem, fix),
+        });
+    }
+    let base_seed = base_spec.particles.generate.as_ref().map_or(0, |g| g.seed);
     let mut scenarios = Vec::new();
+    let mut points = Vec::new();
+    let mut expanded = Vec::new();
     for (k, run) in spec.runs.iter().enumerate() {
         let field = format!("run[{k}].name");
         if let Some(problem) = bad_run_name(&run.name) {
@@ -117,37 +145,72 @@ fn read(path: &Path) -> anyhow::Result<Sweep> {
                 "give each run its own name (it is the run's folder)",
             ));
         }
-        let mut s = base_spec.clone();
-        apply(&mut s, run);
-        let scenario = Scenario::from_spec(&base, &base_text, s).map_err(|e| {
-            // A value the run sets is the run's: its line in the sweep file.
-            let key = RUN_KEYS
-                .iter()
-                .find(|(_, f)| *f == e.field)
-                .map(|(k, _)| *k);
-            match key.filter(|key| {
-                crate::io::scenario::line_of(&text, &format!("run[{k}].{key}")).is_some()
-            }) {
-                Some(key) => err(&format!("run[{k}].{key}"), e.problem.clone(), &e.fix),
-                None => anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()),
+        for r in 0..seeds {
+            let mut run = run.clone();
+            if seeds > 1 {
+                run.name = format!("{}-s{:02}", run.name, r + 1);
+                run.seed = Some(run.seed.unwrap_or(base_seed).wrapping_add(r as u64));
+                if let Some(problem) = bad_run_name(&run.name) {
+                    return Err(err(
+                        &field,
+                        format!("the realisation's name \"{}\" {problem}", run.name),
+                        "shorten the run's name (a realisation appends -s01 …)",
+                    ));
+                }
+                if expanded
+                    .iter()
+                    .chain(spec.runs.iter())
+                    .any(|o: &RunSpec| o.name == run.name)
+                {
+                    return Err(err(
+                        &field,
+                        format!(
+                            "the realisation \"{}\" has the name of another run",
+                            run.name
+                        ),
+                        "rename the run that ends in -sNN",
+                    ));
+                }
             }
-        })?;
-        scenarios.push(scenario);
+            let mut s = base_spec.clone();
+            apply(&mut s, &run);
+            let scenario = Scenario::from_spec(&base, &base_text, s).map_err(|e| {
+                // A value the run sets is the run's: its line in the sweep file.
+                let key = RUN_KEYS
+                    .iter()
+                    .find(|(_, f)| *f == e.field)
+                    .map(|(k, _)| *k);
+                match key.filter(|key| {
+                    crate::io::scenario::line_of(&text, &format!("run[{k}].{key}")).is_some()
+                }) {
+                    Some(key) => err(&format!("run[{k}].{key}"), e.problem.clone(), &e.fix),
+                    None => anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()),
+                }
+            })?;
+            scenarios.push(scenario);
+            points.push(spec.runs[k].name.clone());
+            expanded.push(run);
+        }
     }
+    spec.runs = expanded;
+    spec.seeds = Some(seeds);
     Ok(Sweep {
         path: path.to_path_buf(),
         spec,
         scenarios,
+        points,
     })
 }
 
 /// The files and folders a sweep writes into its `--out` beside the runs' folders.
-pub const SWEEP_OUTPUTS: [&str; 6] = [
+pub const SWEEP_OUTPUTS: [&str; 8] = [
     "fits.json",
     "stress_strain.png",
     "volume_strain.png",
     "mohr.png",
     "cohesion.png",
+    "peaks.png",
+    "peak_definition.png",
     "preparations",
 ];
 
@@ -345,20 +408,46 @@ fn read_summary(dir: &Path) -> anyhow::Result<Summary> {
 
 /// Reads every run's summary and fits the (μ, kc) groups; writes `fits.json` and the plots.
 pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
+    use crate::measure::ensemble::{fit_interval, PointStats};
     let mut runs = Vec::new();
     for r in &sweep.spec.runs {
         runs.push((r.name.clone(), read_summary(&out.join(&r.name))?));
     }
+    // The points, in file order, each with its realisations.
+    let mut names: Vec<&str> = Vec::new();
+    for p in &sweep.points {
+        if !names.contains(&p.as_str()) {
+            names.push(p);
+        }
+    }
+    let of_point = |name: &str| -> Vec<(String, Summary)> {
+        (sweep.points.iter().zip(&runs))
+            .filter(|(p, _)| *p == name)
+            .map(|(_, r)| r.clone())
+            .collect()
+    };
+    let points: Vec<PointStats> = names
+        .iter()
+        .map(|n| PointStats::of(n, &of_point(n)))
+        .collect();
     let mut groups: Vec<Group> = Vec::new();
     let mut keys: Vec<(f64, f64)> = runs.iter().map(|(_, s)| (s.mu, s.kc)).collect();
     keys.sort_by(|a, b| a.partial_cmp(b).unwrap());
     keys.dedup();
     for (mu, kc) in keys {
-        let circles: Vec<(f64, f64)> = runs
+        let circles_of = |n: &str| -> Vec<(f64, f64)> {
+            of_point(n)
+                .iter()
+                .filter(|(_, s)| s.mu == mu && s.kc == kc)
+                .map(|(_, s)| (s.peak_sigma_xx, s.peak_sigma_zz))
+                .collect()
+        };
+        let by_point: Vec<Vec<(f64, f64)>> = names
             .iter()
-            .filter(|(_, s)| s.mu == mu && s.kc == kc)
-            .map(|(_, s)| (s.peak_sigma_xx, s.peak_sigma_zz))
+            .map(|n| circles_of(n))
+            .filter(|c| !c.is_empty())
             .collect();
+        let circles: Vec<(f64, f64)> = by_point.iter().flatten().copied().collect();
         if let Some(fit) = analysis::mohr_coulomb(&circles) {
             let k2 = sweep
                 .scenarios
@@ -374,6 +463,7 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                 kc,
                 kc_over_k2: kc / k2,
                 fit,
+                interval: fit_interval(&by_point),
             });
         }
     }
@@ -381,6 +471,7 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
         title: sweep.spec.title.clone(),
         runs,
         groups,
+        points,
     };
     std::fs::write(out.join("fits.json"), serde_json::to_string_pretty(&fits)?)?;
     crate::experiments::sweep_figures::sweep_plots(out, &fits)?;

@@ -3,15 +3,17 @@
 
 use std::path::Path;
 
+use plotters::element::ErrorBar;
 use plotters::prelude::*;
 
 use crate::io::plots::{
     axes, canvas, finish, line_chart, range, read_columns, Curves, StyledCurves,
 };
-use crate::measure::analysis::Fits;
+use crate::measure::ensemble::Fits;
 
-/// Writes `stress_strain.png`, `volume_strain.png`, `mohr.png` and (with several kc)
-/// `cohesion.png` into `out`.
+/// Writes `stress_strain.png`, `volume_strain.png`, `mohr.png`, `peaks.png` (mean ± 95 % per
+/// point), `peak_definition.png` (the first run's raw and averaged deviator) and (with several
+/// kc) `cohesion.png` into `out`.
 pub fn sweep_plots(out: &Path, fits: &Fits) -> anyhow::Result<()> {
     let mut stress: StyledCurves = Vec::new();
     let mut volume: Curves = Vec::new();
@@ -62,10 +64,114 @@ pub fn sweep_plots(out: &Path, fits: &Fits) -> anyhow::Result<()> {
         .iter()
         .map(|g| (g.kc_over_k2, g.fit.cohesion))
         .collect();
+    let bars: Vec<Option<[f64; 2]>> = fits.groups.iter().map(|g| g.interval.cohesion_95).collect();
     if with_kc.len() >= 2 && with_kc.iter().any(|g| g.0 > 0.0) {
-        cohesion_plot(&out.join("cohesion.png"), &title, &with_kc)?;
+        cohesion_plot(&out.join("cohesion.png"), &title, &with_kc, &bars)?;
+    }
+    if !fits.points.is_empty() {
+        peaks_plot(&out.join("peaks.png"), &title, fits)?;
+    }
+    if let Some((name, _)) = fits.runs.first() {
+        peak_definition_plot(&out.join("peak_definition.png"), &out.join(name), name)?;
     }
     Ok(())
+}
+
+/// The peak deviator of every point against its pressure, mean ± the 95 % interval over its
+/// realisations, one series per (μ, kc).
+fn peaks_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
+    let root = canvas(path)?;
+    let pts: Vec<(f64, f64, f64)> = (fits.points.iter())
+        .map(|p| {
+            let h = p.peak_deviator.half_width_95().unwrap_or(0.0);
+            (p.pressure, p.peak_deviator.mean, h)
+        })
+        .collect();
+    let xr = range(pts.iter().map(|p| p.0).chain([0.0]), 0.05);
+    let yr = range(
+        pts.iter().flat_map(|p| [p.1 - p.2, p.1 + p.2]).chain([0.0]),
+        0.1,
+    );
+    let mut chart = axes(
+        &root,
+        &format!("{title}: peak deviator (mean ± 95 % over seeds)"),
+        xr,
+        yr,
+        "side pressure p (N/m)",
+        "peak σzz − σxx (N/m)",
+    )?;
+    let mut keys: Vec<(f64, f64)> = fits.points.iter().map(|p| (p.mu, p.kc)).collect();
+    keys.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    keys.dedup();
+    for (i, (mu, kc)) in keys.into_iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let mine: Vec<(f64, f64, f64)> = (fits.points.iter())
+            .filter(|p| p.mu == mu && p.kc == kc)
+            .map(|p| {
+                let h = p.peak_deviator.half_width_95().unwrap_or(0.0);
+                (p.pressure, p.peak_deviator.mean, h)
+            })
+            .collect();
+        chart.draw_series(
+            mine.iter()
+                .map(|&(x, y, h)| ErrorBar::new_vertical(x, y - h, y, y + h, color.filled(), 8)),
+        )?;
+        chart
+            .draw_series(
+                mine.iter()
+                    .map(|&(x, y, _)| Circle::new((x, y), 4, color.filled())),
+            )?
+            .label(format!("μ = {mu}, kc = {kc} N/m"))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+    }
+    finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
+}
+
+/// One run's deviator as recorded and averaged over the peak's window, with the raw maximum
+/// and the peak the summary reports.
+fn peak_definition_plot(path: &Path, run: &Path, name: &str) -> anyhow::Result<()> {
+    use crate::measure::analysis::{window_average, PEAK_WINDOW};
+    let c = read_columns(
+        &run.join("series.csv"),
+        &["strain_zz", "sigma_xx_wall", "sigma_zz_wall"],
+    )?;
+    let e: Vec<f64> = c[0].iter().map(|v| -v).collect();
+    let dev: Vec<f64> = c[2].iter().zip(&c[1]).map(|(z, x)| z - x).collect();
+    let smooth = window_average(&e, &dev, PEAK_WINDOW);
+    let arg = |v: &[f64]| {
+        (0..v.len())
+            .max_by(|&a, &b| v[a].total_cmp(&v[b]))
+            .unwrap_or(0)
+    };
+    let (kr, ks) = (arg(&dev), arg(&smooth));
+    let curves: StyledCurves = vec![
+        (
+            format!(
+                "{name}: σzz − σxx, every row (raw maximum {:.1} N/m at {:.2} %)",
+                dev[kr],
+                100.0 * e[kr]
+            ),
+            e.iter().copied().zip(dev.iter().copied()).collect(),
+            true,
+        ),
+        (
+            format!(
+                "averaged over {:.0} % of strain: the peak, {:.1} N/m at {:.2} %",
+                100.0 * PEAK_WINDOW,
+                smooth[ks],
+                100.0 * e[ks]
+            ),
+            e.iter().copied().zip(smooth.iter().copied()).collect(),
+            false,
+        ),
+    ];
+    line_chart(
+        path,
+        "the peak: the maximum of the window average, not of the rows",
+        "vertical compression −ε_zz",
+        "σzz − σxx (N/m)",
+        &curves,
+    )
 }
 
 fn mohr_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
@@ -109,12 +215,16 @@ fn mohr_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
             (c + r * a.cos(), r * a.sin())
         });
         let color = Palette99::pick(i).to_rgba();
-        chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
-            .label(name.clone())
-            .legend(move |(x, y)| {
+        let drawn = chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
+        // One legend entry per point: its first realisation (`-s01`) or its only run.
+        let later = name
+            .rsplit_once("-s")
+            .is_some_and(|(_, k)| k != "01" && k.parse::<u32>().is_ok());
+        if !later {
+            drawn.label(name.clone()).legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
+        }
     }
     for g in &fits.groups {
         let f = &g.fit;
@@ -134,9 +244,14 @@ fn mohr_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
 }
 
 /// Macroscopic cohesion against x = kc/k2, with the contact-level line A·x/(1 + x) (the
-/// maximum attraction at fixed pre-load for k1 = k2/2, contact-model.md §4.3), A fitted by
+/// maximum attraction at fixed pre-load for k1 = k2/2, docs/contact-model.md §4.3), A fitted by
 /// least squares.
-fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Result<()> {
+fn cohesion_plot(
+    path: &Path,
+    title: &str,
+    points: &[(f64, f64)],
+    bars: &[Option<[f64; 2]>],
+) -> anyhow::Result<()> {
     let shape = |x: f64| x / (1.0 + x);
     let a = points.iter().map(|p| p.1 * shape(p.0)).sum::<f64>()
         / points
@@ -147,7 +262,9 @@ fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Res
     let root = canvas(path)?;
     let xmax = points.iter().map(|p| p.0).fold(0.0, f64::max) * 1.1 + 1e-9;
     let yr = range(
-        points.iter().map(|p| p.1).chain([0.0, a * shape(xmax)]),
+        (points.iter().map(|p| p.1))
+            .chain(bars.iter().flatten().flatten().copied())
+            .chain([0.0, a * shape(xmax)]),
         0.1,
     );
     let mut chart = axes(
@@ -158,9 +275,12 @@ fn cohesion_plot(path: &Path, title: &str, points: &[(f64, f64)]) -> anyhow::Res
         "kc / k2",
         "cohesion c (N/m)",
     )?;
+    chart.draw_series(points.iter().zip(bars).filter_map(|(&(x, y), b)| {
+        b.map(|[lo, hi]| ErrorBar::new_vertical(x, lo, y, hi, BLUE.filled(), 8))
+    }))?;
     chart
         .draw_series(points.iter().map(|&p| Circle::new(p, 6, BLUE.filled())))?
-        .label("from the flow functions")
+        .label("from the flow functions (95 % bootstrap intervals)")
         .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
     chart
         .draw_series(LineSeries::new(

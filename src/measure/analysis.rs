@@ -4,7 +4,7 @@
 //! Strain axis: `e = −ε_zz`, the vertical compression (positive), as on the paper's figures.
 //! Slopes of ε_v are d ε_v / d e, so the paper's "initial slope −0.59" and "dilatancy slope
 //! +0.4" are read directly. With ε_v ≈ ε_xx + ε_zz and ν_2D = −dε_xx/dε_zz, the initial slope is
-//! ν_2D − 1, so ν_2D = 1 + slope (contact-model.md §5.3).
+//! ν_2D − 1, so ν_2D = 1 + slope (docs/contact-model.md §5.3).
 
 use serde::{Deserialize, Serialize};
 
@@ -61,14 +61,31 @@ pub struct Summary {
     pub kc_over_k2: f64,
     /// Area fraction after preparation.
     pub area_fraction_prepared: f64,
-    /// Peak of σzz − σxx (wall stresses), N/m.
+    /// Bulk area fraction after preparation: the disks' covered share of the box minus a band
+    /// of `BULK_MARGIN` mean diameters along every wall, where the walls order the packing
+    /// ([`crate::measure::box_state::bulk_area_fraction`]). 0 in summaries written before it.
+    #[serde(default)]
+    pub area_fraction_bulk: f64,
+    /// The peak of σzz − σxx (wall stresses), N/m: the largest value of the deviator averaged
+    /// over a strain window of `peak_window` centred on each row ([`PEAK_WINDOW`]), so that the
+    /// box's elastic oscillation cannot be what picks it.
     pub peak_deviator: f64,
     /// Vertical compression e = −ε_zz at the peak.
     pub peak_strain: f64,
-    /// σzz and σxx (walls) at the peak, N/m: the right- and left-most points of the Mohr circle.
+    /// σzz and σxx (walls) at the peak, averaged over the same window, N/m: the right- and
+    /// left-most points of the Mohr circle.
     pub peak_sigma_zz: f64,
-    /// σxx at the peak, N/m.
+    /// σxx at the peak (window average), N/m.
     pub peak_sigma_xx: f64,
+    /// The strain window of the peak's average.
+    #[serde(default)]
+    pub peak_window: f64,
+    /// The largest single row of σzz − σxx (the raw maximum of a fluctuating curve), N/m.
+    #[serde(default)]
+    pub peak_deviator_raw: f64,
+    /// e at the raw maximum.
+    #[serde(default)]
+    pub peak_strain_raw: f64,
     /// Critical-state σzz − σxx: mean over the last quarter of the strain range, N/m.
     pub critical_deviator: f64,
     /// Standard deviation of σzz − σxx over that range, N/m.
@@ -102,6 +119,48 @@ pub struct Summary {
 pub const INITIAL_WINDOW: f64 = 0.0015;
 /// Window of the dilatancy fit (4 % compression after the minimum of ε_v).
 pub const DILATANCY_WINDOW: f64 = 0.04;
+/// Strain window of the peak's moving average (1 % compression). After the peak the stresses
+/// oscillate with the box's own elastic mode: its period scales with the box size and hardly
+/// with the side wall's mass or damping (docs/biaxial-test.md, "The oscillations"), 4.9 ms at
+/// p = 100 N/m, which the paper's loading rates turn into about 1 % of strain. A window of one
+/// period averages it out, and is short against the rise to the peak (1.5–4 % of strain).
+/// Measured on 25 runs (p = 20 … 500 N/m, μ = 0.5): the raw maximum had scattered the peak
+/// strain at p = 100 N/m by ±2.8 %, the window's by ±0.2 %; φ moved by 0.1° (raw 29.4°).
+pub const PEAK_WINDOW: f64 = 0.01;
+
+/// A window's edge with room for rounding: rows on a grid of strains (k·Δε) whose distance is
+/// the half window up to the last bit are in it, on both sides alike.
+const WINDOW_SLACK: f64 = 1.0 + 1e-9;
+
+/// The mean of `f` over the rows whose compression lies within `window/2` of row `i`'s.
+fn window_mean(rows: &[Row], i: usize, window: f64, f: impl Fn(&Row) -> f64) -> f64 {
+    let e = -rows[i].strain_zz;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for r in rows {
+        if (-r.strain_zz - e).abs() <= WINDOW_SLACK * 0.5 * window {
+            sum += f(r);
+            n += 1;
+        }
+    }
+    sum / n as f64
+}
+
+/// `y` averaged, at each sample, over the samples whose `x` lies within `window/2` of its own
+/// (the peak's moving average, [`PEAK_WINDOW`], on any curve: the figures draw it).
+pub fn window_average(x: &[f64], y: &[f64], window: f64) -> Vec<f64> {
+    (0..x.len())
+        .map(|i| {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for (xj, yj) in x.iter().zip(y) {
+                if (xj - x[i]).abs() <= WINDOW_SLACK * 0.5 * window {
+                    sum += yj;
+                    n += 1;
+                }
+            }
+            sum / n as f64
+        })
+        .collect()
+}
 
 /// Computes the strain-derived parts of a [`Summary`] from the rows; the caller fills in the
 /// parameters (pressure, μ, kc, …).
@@ -116,14 +175,23 @@ pub fn summarize(rows: &[Row]) -> Summary {
     if rows.is_empty() {
         return s;
     }
-    let peak = rows
+    let raw = rows
         .iter()
         .max_by(|a, b| dev(a).total_cmp(&dev(b)))
         .unwrap();
-    s.peak_deviator = dev(peak);
-    s.peak_strain = e(peak);
-    s.peak_sigma_zz = peak.sigma_zz_wall;
-    s.peak_sigma_xx = peak.sigma_xx_wall;
+    s.peak_deviator_raw = dev(raw);
+    s.peak_strain_raw = e(raw);
+    s.peak_window = PEAK_WINDOW;
+    let es: Vec<f64> = rows.iter().map(e).collect();
+    let devs: Vec<f64> = rows.iter().map(dev).collect();
+    let smoothed = window_average(&es, &devs, PEAK_WINDOW);
+    let k = (0..rows.len())
+        .max_by(|&a, &b| smoothed[a].total_cmp(&smoothed[b]))
+        .unwrap();
+    s.peak_deviator = smoothed[k];
+    s.peak_strain = e(&rows[k]);
+    s.peak_sigma_zz = window_mean(rows, k, PEAK_WINDOW, |r| r.sigma_zz_wall);
+    s.peak_sigma_xx = window_mean(rows, k, PEAK_WINDOW, |r| r.sigma_xx_wall);
     let e_end = rows.iter().map(e).fold(0.0, f64::max);
     let late: Vec<f64> = rows
         .iter()
@@ -201,28 +269,4 @@ pub fn mohr_coulomb(circles: &[(f64, f64)]) -> Option<MohrCoulomb> {
         cohesion: a / phi.cos(),
         circles: circles.to_vec(),
     })
-}
-
-/// The fits of a finished sweep (`fits.json`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct Fits {
-    /// Sweep title.
-    pub title: String,
-    /// Every run's summary, with its name.
-    pub runs: Vec<(String, Summary)>,
-    /// One Mohr–Coulomb fit per (μ, kc) group with at least two pressures.
-    pub groups: Vec<Group>,
-}
-
-/// Runs that share μ and kc, fitted over their pressures.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct Group {
-    /// Friction μ.
-    pub mu: f64,
-    /// kc, N/m.
-    pub kc: f64,
-    /// kc / k2.
-    pub kc_over_k2: f64,
-    /// The fit (slope tan φ, angle, cohesion).
-    pub fit: MohrCoulomb,
 }

@@ -128,3 +128,96 @@ fn add(t: &mut Tensor2, l: DVec2, f: DVec2) {
     t.zz += l.y * f.y;
     t.xz += 0.5 * (l.x * f.y + l.y * f.x);
 }
+
+/// Mean diameters of wall band left out of [`bulk_area_fraction`].
+pub const BULK_MARGIN: f64 = 3.0;
+
+/// The area fraction of the bulk: the share of the box, minus a band of `margin` mean diameters
+/// along each of its four walls, that disks cover (each disk's part inside the inner rectangle,
+/// less the lens of every touching pair whose contact point lies inside, so that overlaps are
+/// not counted twice). A wall orders the first layers of disks against it and leaves gaps that
+/// the bulk does not have: the box average Σπa²/(xz) of a 1950-disk packing lies about 0.007
+/// below its bulk value. 0 when the band leaves no inner rectangle.
+pub fn bulk_area_fraction(w: &World, walls: BoxWalls, margin: f64) -> f64 {
+    let p = &w.particles;
+    if p.is_empty() {
+        return 0.0;
+    }
+    let mean_diameter = 2.0 * p.radius.iter().sum::<f64>() / p.len() as f64;
+    let band = margin * mean_diameter;
+    let lo = DVec2::new(
+        w.walls[walls.left].point().x + band,
+        w.walls[walls.bottom].point().y + band,
+    );
+    let hi = DVec2::new(
+        w.walls[walls.right].point().x - band,
+        w.walls[walls.top].point().y - band,
+    );
+    if hi.x <= lo.x || hi.y <= lo.y {
+        return 0.0;
+    }
+    let inside = |c: DVec2| c.x >= lo.x && c.x <= hi.x && c.y >= lo.y && c.y <= hi.y;
+    let mut covered: f64 = (0..p.len())
+        .map(|i| disk_in_rectangle(p.pos[i], p.radius[i], lo, hi))
+        .sum();
+    for (k, o) in w.outcomes().iter().enumerate() {
+        if o.overlap > 0.0 {
+            let [i, j] = w.pairs.pairs[k].map(|x| x as usize);
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let d = (p.pos[i] - p.pos[j]).length();
+            // The contact point, halfway through the overlap.
+            let n = (p.pos[i] - p.pos[j]) / d;
+            if inside(p.pos[j] + n * (rj - 0.5 * o.overlap)) {
+                covered -= lens_area(ri, rj, d);
+            }
+        }
+    }
+    covered / ((hi.x - lo.x) * (hi.y - lo.y))
+}
+
+/// The area of the disk (centre `c`, radius `a`) inside the rectangle `lo`–`hi`: πa² when it
+/// lies inside, else the clipped chord lengths integrated over x (midpoint rule on 512 strips
+/// in the substitution x = c.x − a cos θ, which removes the square root's end singularity:
+/// relative error below 1e-5 of the disk).
+fn disk_in_rectangle(c: DVec2, a: f64, lo: DVec2, hi: DVec2) -> f64 {
+    if c.x - a >= lo.x && c.x + a <= hi.x && c.y - a >= lo.y && c.y + a <= hi.y {
+        return std::f64::consts::PI * a * a;
+    }
+    if c.x + a <= lo.x || c.x - a >= hi.x || c.y + a <= lo.y || c.y - a >= hi.y {
+        return 0.0;
+    }
+    const STRIPS: usize = 512;
+    let dtheta = std::f64::consts::PI / STRIPS as f64;
+    let mut area = 0.0;
+    for k in 0..STRIPS {
+        let theta = (k as f64 + 0.5) * dtheta;
+        let x = c.x - a * theta.cos();
+        if x < lo.x || x > hi.x {
+            continue;
+        }
+        let s = a * theta.sin();
+        let chord = ((c.y + s).min(hi.y) - (c.y - s).max(lo.y)).max(0.0);
+        // dx = a sin θ dθ.
+        area += chord * s * dtheta;
+    }
+    area
+}
+
+/// The area two circles of radii `r1`, `r2` at distance `d` share (0 apart, the smaller disk
+/// when one holds the other).
+pub fn lens_area(r1: f64, r2: f64, d: f64) -> f64 {
+    if d >= r1 + r2 {
+        return 0.0;
+    }
+    if d <= (r1 - r2).abs() {
+        return std::f64::consts::PI * r1.min(r2).powi(2);
+    }
+    let a1 = ((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let a2 = ((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let k = ((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2)).max(0.0);
+    r1 * r1 * a1 + r2 * r2 * a2 - 0.5 * k.sqrt()
+}

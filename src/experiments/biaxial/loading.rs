@@ -33,6 +33,10 @@ pub struct Loading {
     pub step0: u64,
     /// Area fraction after preparation.
     pub area_fraction_prepared: f64,
+    /// Bulk area fraction after preparation (away from the walls; 0 in restart files written
+    /// before it was kept).
+    #[serde(default)]
+    pub area_fraction_bulk: f64,
     /// Rows so far.
     pub rows: Vec<Row>,
     /// [`loading_key`] of the scenario that ran it (empty in restart files written before it
@@ -236,6 +240,11 @@ pub fn start_loading(mut w: World, s: &Scenario) -> (World, Loading) {
         t0: w.time,
         step0: w.step,
         area_fraction_prepared: state.area_fraction,
+        area_fraction_bulk: crate::measure::box_state::bulk_area_fraction(
+            &w,
+            walls,
+            crate::measure::box_state::BULK_MARGIN,
+        ),
         rows: Vec::new(),
         scenario_key: loading_key(s),
         blew_up_at: None,

@@ -174,6 +174,7 @@ pub fn summary(s: &Scenario, l: &Loading) -> Summary {
         sum.kc_over_k2 = n.kc / n.k2;
     }
     sum.area_fraction_prepared = l.area_fraction_prepared;
+    sum.area_fraction_bulk = l.area_fraction_bulk;
     sum.inertial_number = inertial_number(s);
     // γ_w ẋ / (p z): how much the right wall's damping adds to σxx, at its worst.
     sum.side_wall_damping_bias = l

@@ -49,7 +49,7 @@ pub fn preparation_inputs(s: &Scenario) -> PreparationInputs {
         settings: s.settings.clone(),
         compression: Compression {
             pressure: b.pressure,
-            wall_mass: b.wall_mass,
+            wall_mass: b.preparation_mass(),
             wall_damping: b.preparation_damping(s.particles.total_area()),
             fast_speed: 2.0,
             switch_fraction: 0.75,

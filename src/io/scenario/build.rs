@@ -341,20 +341,32 @@ impl Ctx {
                 "the preparation's closing speed in m/s",
             )?;
         }
+        if let Some(m) = b.preparation_wall_mass {
+            self.positive(
+                "biaxial.preparation_wall_mass",
+                m,
+                "the preparation's wall mass in kg",
+            )?;
+        }
         let m = b.wall_mass;
         let wall = (
             "the side wall's ".to_owned(),
             "the walls heavier (biaxial.wall_mass",
         );
         self.explicit_damping("biaxial.wall_damping", wall, b.wall_damping, m, dt)?;
-        let speed = b.closing_speed();
+        let (speed, m) = (b.closing_speed(), b.preparation_mass());
         let damping = b.preparation_damping(particle_area);
         let c = damping * dt / m;
         if c >= 2.0 {
             return Err(self.err(
                 "biaxial.preparation_speed",
                 format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", ratio(c)),
-                format!("raise biaxial.wall_mass to at least {} kg or preparation_speed to at least {} m/s", short(m * c / 1.9), short(speed * c / 1.9)),
+                format!(
+                    "raise biaxial.{} to at least {} kg or preparation_speed to at least {} m/s",
+                    if b.preparation_wall_mass.is_some() { "preparation_wall_mass" } else { "wall_mass" },
+                    short(m * c / 1.9),
+                    short(speed * c / 1.9)
+                ),
             ));
         }
         Ok(())

@@ -159,6 +159,11 @@ pub struct BiaxialSpec {
     /// the stress wave of a front arriving at speed v, ρ c v (c ≈ 140 m/s), stays a fraction of p,
     /// so the packing is not over-compacted (Luding's law keeps plastic overlaps for good).
     pub preparation_speed: Option<f64>,
+    /// Mass of each moving wall during the preparation, kg. Default: `wall_mass`. A heavier
+    /// preparation wall arrives with more momentum and compacts the packing more: with
+    /// `preparation_speed = 0.1` and 1e-4 kg the paper's packings come out (bulk area fraction
+    /// 0.849 at p = 20 N/m, 0.864 at 500 N/m: docs/biaxial-test.md, "The paper's packings").
+    pub preparation_wall_mass: Option<f64>,
     /// The preparation is relaxed when kinetic energy < this × elastic energy and both the wall
     /// stresses and the contact-averaged stresses σxx, σzz are within 1 % of p (static
     /// equilibrium). Default 1e-2.
@@ -175,6 +180,12 @@ impl BiaxialSpec {
     pub fn closing_speed(&self) -> f64 {
         self.preparation_speed
             .unwrap_or((0.1 * self.pressure / 100.0).clamp(0.02, 0.5))
+    }
+
+    /// The mass of each moving wall during the preparation, kg: `preparation_wall_mass`, or
+    /// `wall_mass`.
+    pub fn preparation_mass(&self) -> f64 {
+        self.preparation_wall_mass.unwrap_or(self.wall_mass)
     }
 
     /// The preparation's wall damping γ = p·L/speed, kg/s, with L the side of the square box that

@@ -1,0 +1,268 @@
+//! Statistics over realisations: a sweep's point (one p, μ, kc, …) run with several seeds of the
+//! particle placement, and Mohr–Coulomb fits with confidence intervals from a bootstrap over
+//! those seeds.
+//!
+//! Why a bootstrap over seeds, not the regression's errors: the scatter between realisations of
+//! a 1950-disk packing is what makes one run's φ uncertain, and resampling the realisations of
+//! each pressure keeps that scatter as it is (a point's spread may differ from another's); the
+//! least-squares residuals would mix it with any curvature of the envelope between pressures.
+//! The regression's standard error is reported beside it for comparison.
+
+use serde::{Deserialize, Serialize};
+
+use crate::measure::analysis::{fit_line, mohr_coulomb, MohrCoulomb, Summary};
+
+/// Mean, standard error of the mean and count of a quantity over realisations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stat {
+    /// Mean.
+    pub mean: f64,
+    /// Standard error of the mean, s/√n (0 for one realisation).
+    pub se: f64,
+    /// Sample standard deviation s (0 for one realisation).
+    pub sd: f64,
+    /// Realisations.
+    pub n: usize,
+}
+
+impl Stat {
+    /// Half the width of the 95 % interval of the mean, t_{0.975, n−1}·se (Student's t: with
+    /// four realisations t = 3.18, not 1.96). `None` for fewer than two realisations.
+    pub fn half_width_95(&self) -> Option<f64> {
+        const T: [f64; 30] = [
+            12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+            2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+            2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+        ];
+        (self.n >= 2).then(|| T.get(self.n - 2).copied().unwrap_or(1.96) * self.se)
+    }
+
+    /// `mean ± half width (n)` with `digits` decimals, or the mean alone for one realisation.
+    pub fn show(&self, digits: usize) -> String {
+        match self.half_width_95() {
+            Some(h) => format!(
+                "{:.*} ± {:.*} (n = {})",
+                digits, self.mean, digits, h, self.n
+            ),
+            None => format!("{:.*} (one run)", digits, self.mean),
+        }
+    }
+
+    /// The statistics of `values`.
+    pub fn of(values: &[f64]) -> Stat {
+        let n = values.len();
+        if n == 0 {
+            return Stat::default();
+        }
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let sd = if n > 1 {
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        Stat {
+            mean,
+            se: sd / (n as f64).sqrt(),
+            sd,
+            n,
+        }
+    }
+}
+
+/// One point of a sweep over its realisations.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PointStats {
+    /// The [[run]]'s name.
+    pub name: String,
+    /// Side pressure p, N/m; μ; kc, N/m (as the realisations share them).
+    pub pressure: f64,
+    pub mu: f64,
+    pub kc: f64,
+    /// Its realisations' run names.
+    pub runs: Vec<String>,
+    /// Peak deviator (window average), N/m.
+    pub peak_deviator: Stat,
+    /// Compression at the peak.
+    pub peak_strain: Stat,
+    /// Critical-state deviator, N/m.
+    pub critical_deviator: Stat,
+    /// Initial slope dε_v/de.
+    pub initial_volumetric_slope: Stat,
+    /// Dilatancy slope.
+    pub dilatancy_slope: Stat,
+    /// Area fraction after preparation: box average and bulk.
+    pub area_fraction_prepared: Stat,
+    pub area_fraction_bulk: Stat,
+    /// σxx and σzz at the peak, N/m.
+    pub peak_sigma_xx: Stat,
+    pub peak_sigma_zz: Stat,
+}
+
+impl PointStats {
+    /// The statistics of the realisations `runs` (name, summary) of the point `name`.
+    pub fn of(name: &str, runs: &[(String, Summary)]) -> PointStats {
+        let stat =
+            |f: fn(&Summary) -> f64| Stat::of(&runs.iter().map(|(_, s)| f(s)).collect::<Vec<_>>());
+        let first = runs.first().map(|(_, s)| s.clone()).unwrap_or_default();
+        PointStats {
+            name: name.to_owned(),
+            pressure: first.pressure,
+            mu: first.mu,
+            kc: first.kc,
+            runs: runs.iter().map(|(n, _)| n.clone()).collect(),
+            peak_deviator: stat(|s| s.peak_deviator),
+            peak_strain: stat(|s| s.peak_strain),
+            critical_deviator: stat(|s| s.critical_deviator),
+            initial_volumetric_slope: stat(|s| s.initial_volumetric_slope),
+            dilatancy_slope: stat(|s| s.dilatancy_slope),
+            area_fraction_prepared: stat(|s| s.area_fraction_prepared),
+            area_fraction_bulk: stat(|s| s.area_fraction_bulk),
+            peak_sigma_xx: stat(|s| s.peak_sigma_xx),
+            peak_sigma_zz: stat(|s| s.peak_sigma_zz),
+        }
+    }
+}
+
+/// A Mohr–Coulomb fit over every realisation of a group's points, with intervals.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FitInterval {
+    /// 95 % interval of φ (degrees) and of c (N/m): the 2.5th and 97.5th percentiles of the fits
+    /// to [`BOOTSTRAP_SAMPLES`] resamples, each point's realisations drawn with replacement.
+    /// `None` when no point has two realisations.
+    pub friction_angle_deg_95: Option<[f64; 2]>,
+    pub cohesion_95: Option<[f64; 2]>,
+    /// The bootstrap's standard deviations of φ (degrees) and c (N/m).
+    pub friction_angle_deg_sd: Option<f64>,
+    pub cohesion_sd: Option<f64>,
+    /// The least-squares standard errors of φ (degrees) and c (N/m) from the residuals of the
+    /// p–q line (for comparison; `None` with fewer than three circles).
+    pub friction_angle_deg_regression_se: Option<f64>,
+    pub cohesion_regression_se: Option<f64>,
+}
+
+/// Resamples of the bootstrap.
+pub const BOOTSTRAP_SAMPLES: usize = 2000;
+
+/// Intervals of the Mohr–Coulomb fit to `points`: per point, its realisations' circles
+/// (σ_min, σ_max). Deterministic (a fixed-seed generator).
+pub fn fit_interval(points: &[Vec<(f64, f64)>]) -> FitInterval {
+    let all: Vec<(f64, f64)> = points.iter().flatten().copied().collect();
+    let mut out = FitInterval::default();
+    if let Some((se_phi, se_c)) = regression_errors(&all) {
+        out.friction_angle_deg_regression_se = Some(se_phi);
+        out.cohesion_regression_se = Some(se_c);
+    }
+    if !points.iter().any(|p| p.len() > 1) {
+        return out;
+    }
+    let mut rng = SplitMix(0x5eed);
+    let mut phis = Vec::with_capacity(BOOTSTRAP_SAMPLES);
+    let mut cs = Vec::with_capacity(BOOTSTRAP_SAMPLES);
+    let mut sample = Vec::with_capacity(all.len());
+    for _ in 0..BOOTSTRAP_SAMPLES {
+        sample.clear();
+        for p in points {
+            for _ in 0..p.len() {
+                sample.push(p[rng.below(p.len())]);
+            }
+        }
+        if let Some(f) = mohr_coulomb(&sample) {
+            phis.push(f.friction_angle_deg);
+            cs.push(f.cohesion);
+        }
+    }
+    let interval = |v: &mut Vec<f64>| -> Option<[f64; 2]> {
+        v.sort_by(f64::total_cmp);
+        (v.len() >= 20).then(|| [percentile(v, 0.025), percentile(v, 0.975)])
+    };
+    out.friction_angle_deg_sd = Some(Stat::of(&phis).sd);
+    out.cohesion_sd = Some(Stat::of(&cs).sd);
+    out.friction_angle_deg_95 = interval(&mut phis);
+    out.cohesion_95 = interval(&mut cs);
+    out
+}
+
+/// The `q`-quantile of sorted `v` (linear between ranks).
+fn percentile(v: &[f64], q: f64) -> f64 {
+    let x = q * (v.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    if i + 1 < v.len() {
+        v[i] * (1.0 - f) + v[i + 1] * f
+    } else {
+        v[i]
+    }
+}
+
+/// Standard errors of φ (degrees) and c from the least-squares p–q line q = a + b p through
+/// the circles, b = sin φ, a = c cos φ (propagated to first order).
+fn regression_errors(circles: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let pq: Vec<(f64, f64)> = circles
+        .iter()
+        .map(|&(lo, hi)| (0.5 * (lo + hi), 0.5 * (hi - lo)))
+        .collect();
+    let n = pq.len();
+    if n < 3 {
+        return None;
+    }
+    let (a, b) = fit_line(&pq)?;
+    let mx = pq.iter().map(|p| p.0).sum::<f64>() / n as f64;
+    let sxx: f64 = pq.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let s2 = pq.iter().map(|p| (p.1 - a - b * p.0).powi(2)).sum::<f64>() / (n - 2) as f64;
+    let se_b = (s2 / sxx).sqrt();
+    let se_a = (s2 * (1.0 / n as f64 + mx * mx / sxx)).sqrt();
+    let b = b.clamp(-0.999_999, 0.999_999);
+    let cos = (1.0 - b * b).sqrt();
+    let se_phi = se_b / cos;
+    // c = a / cos φ: dc = da / cos φ + a sin φ / cos² φ dφ (the two errors taken as independent
+    // is an approximation; a and b are correlated through the mean pressure).
+    let se_c = ((se_a / cos).powi(2) + (a * b / (cos * cos) * se_phi).powi(2)).sqrt();
+    Some((se_phi.to_degrees(), se_c))
+}
+
+/// SplitMix64: a small, fixed-seed generator, so that a sweep's intervals are reproducible.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in 0..n (n ≥ 1; the modulo's bias is below 2⁻⁵⁰ for the counts used).
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+/// The fits of a finished sweep (`fits.json`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Fits {
+    /// Sweep title.
+    pub title: String,
+    /// Every run's summary, with its name.
+    pub runs: Vec<(String, Summary)>,
+    /// One Mohr–Coulomb fit per (μ, kc) group with at least two pressures.
+    pub groups: Vec<Group>,
+    /// Every point of the sweep (a [[run]]) over its realisations (seeds).
+    #[serde(default)]
+    pub points: Vec<PointStats>,
+}
+
+/// Runs that share μ and kc, fitted over their pressures.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Group {
+    /// Friction μ.
+    pub mu: f64,
+    /// kc, N/m.
+    pub kc: f64,
+    /// kc / k2.
+    pub kc_over_k2: f64,
+    /// The fit (slope tan φ, angle, cohesion) to every realisation's circle.
+    pub fit: MohrCoulomb,
+    /// Its intervals: a bootstrap over each point's realisations, and the regression's errors.
+    #[serde(default)]
+    pub interval: FitInterval,
+}

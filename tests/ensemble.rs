@@ -1,0 +1,126 @@
+//! Statistics over realisations (mean, interval, bootstrap of the Mohr–Coulomb fit) and the
+//! bulk area fraction, on constructed data with known answers.
+
+use dem::measure::box_state::{bulk_area_fraction, lens_area};
+use dem::measure::ensemble::{fit_interval, Stat};
+use dem::model::particles::Particles;
+use dem::model::walls::box_walls;
+use glam::DVec2;
+
+use crate::support::{linear, settings};
+
+#[test]
+fn the_mean_and_interval_of_realisations_follow_students_t() {
+    let s = Stat::of(&[1.0, 2.0, 3.0, 4.0]);
+    assert_eq!((s.mean, s.n), (2.5, 4));
+    // s² = (2.25 + 0.25 + 0.25 + 2.25)/3 = 5/3.
+    assert!((s.sd - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
+    assert!((s.se - s.sd / 2.0).abs() < 1e-15);
+    // t_{0.975, 3} = 3.182.
+    assert!((s.half_width_95().unwrap() - 3.182 * s.se).abs() < 1e-12);
+    assert_eq!(Stat::of(&[7.0]).half_width_95(), None);
+}
+
+#[test]
+fn the_bootstrap_interval_of_circles_on_one_tangent_is_that_tangent() {
+    // Realisations scattered about circles tangent to τ = c + σ tan φ, the scatter symmetric
+    // about each circle: the fit to all lies on the tangent, and the interval holds it and
+    // narrows as the scatter does.
+    let (phi, c) = (30.0f64.to_radians(), 5.0);
+    let circle = |s3: f64, dq: f64| {
+        let s1 = (s3 * (1.0 + phi.sin()) + 2.0 * c * phi.cos()) / (1.0 - phi.sin());
+        (s3 - dq, s1 + dq)
+    };
+    let points = |spread: f64| -> Vec<Vec<(f64, f64)>> {
+        [20.0, 50.0, 100.0, 200.0, 500.0]
+            .iter()
+            .map(|&s3| {
+                [-1.5, -0.5, 0.5, 1.5]
+                    .iter()
+                    .map(|k| circle(s3, k * spread * s3 / 100.0))
+                    .collect()
+            })
+            .collect()
+    };
+    let wide = fit_interval(&points(4.0));
+    let narrow = fit_interval(&points(1.0));
+    let [lo, hi] = wide.friction_angle_deg_95.unwrap();
+    assert!(lo < 30.0 && 30.0 < hi, "[{lo}, {hi}] holds 30°");
+    let [nlo, nhi] = narrow.friction_angle_deg_95.unwrap();
+    assert!(nlo < 30.0 && 30.0 < nhi, "[{nlo}, {nhi}] holds 30°");
+    assert!(
+        nhi - nlo < 0.5 * (hi - lo),
+        "a quarter of the scatter, a narrower interval"
+    );
+    let [clo, chi] = wide.cohesion_95.unwrap();
+    assert!(clo < c && c < chi, "[{clo}, {chi}] holds c = {c}");
+    // Without scatter the bootstrap has nothing to resample: a zero-width interval at the tangent.
+    let exact = fit_interval(&points(0.0));
+    let [elo, ehi] = exact.friction_angle_deg_95.unwrap();
+    assert!((elo - 30.0).abs() < 1e-9 && (ehi - 30.0).abs() < 1e-9);
+    assert!(exact.friction_angle_deg_regression_se.unwrap() < 1e-9);
+}
+
+#[test]
+fn the_lens_of_two_unit_circles_a_radius_apart_is_two_thirds_pi_less_half_root_three() {
+    let exact = 2.0 * std::f64::consts::PI / 3.0 - 3.0f64.sqrt() / 2.0;
+    assert!((lens_area(1.0, 1.0, 1.0) - exact).abs() < 1e-14);
+    assert_eq!(lens_area(1.0, 2.0, 3.0), 0.0);
+    assert!((lens_area(1.0, 3.0, 0.5) - std::f64::consts::PI).abs() < 1e-14);
+}
+
+/// Disks of radius `a` on a lattice of spacings `sx`, `sy` filling [0, nx·sx] × [0, ny·sy].
+fn lattice(a: f64, (sx, sy): (f64, f64), nx: usize, ny: usize) -> dem::engine::world::World {
+    let mut p = Particles::default();
+    for i in 0..nx {
+        for j in 0..ny {
+            let c = DVec2::new((i as f64 + 0.5) * sx, (j as f64 + 0.5) * sy);
+            p.push(c, DVec2::ZERO, 0.0, a, 1e-3);
+        }
+    }
+    let law = linear(1e5, 0.0);
+    let hi = DVec2::new(nx as f64 * sx, ny as f64 * sy);
+    let (walls, _) = box_walls(DVec2::ZERO, hi, law);
+    // One step of 1e-12 s builds the pair list (the overlaps) and moves nothing measurable.
+    let mut w = dem::engine::world::World::new(p, walls, law, settings(1e-12));
+    w.step().unwrap();
+    w
+}
+
+#[test]
+fn the_bulk_of_a_square_lattice_of_touching_disks_is_covered_by_a_quarter_pi() {
+    // Every disk lies in its own square cell. A band of 3 diameters ends on cell boundaries
+    // (whole cells inside), one of 3.5 diameters through the centres of the disks along it
+    // (half disks): π/4 either way.
+    let a = 1e-3;
+    let w = lattice(a, (2.0 * a, 2.0 * a), 40, 40);
+    let walls = dem::model::walls::BoxWalls::of(&w.walls).unwrap();
+    for band in [3.0, 3.5] {
+        let f = bulk_area_fraction(&w, walls, band);
+        assert!(
+            (f - std::f64::consts::FRAC_PI_4).abs() < 1e-9,
+            "band {band}: {f}"
+        );
+    }
+}
+
+#[test]
+fn overlapping_disks_are_not_counted_twice_in_the_bulk() {
+    // Columns of disks apart in x (spacing 2.2a) and overlapping in y (spacing 6.6a/3.5 =
+    // 1.886a). A band of 6.6a (3.3 diameters) ends on column boundaries in x and through disk
+    // centres in y, two equivalent phases of the columns' period: each period of a column,
+    // sx × sy, is covered by one disk less one lens.
+    let a = 1e-3;
+    let (sx, sy) = (2.2 * a, 6.6 * a / 3.5);
+    let w = lattice(a, (sx, sy), 24, 28);
+    let walls = dem::model::walls::BoxWalls::of(&w.walls).unwrap();
+    let f = bulk_area_fraction(&w, walls, 3.3);
+    let exact = (std::f64::consts::PI * a * a - lens_area(a, a, sy)) / (sx * sy);
+    assert!((f - exact).abs() < 1e-9, "{f} against {exact}");
+    // Counting every disk whole would be off by the lenses' share.
+    let whole = std::f64::consts::PI * a * a / (sx * sy);
+    assert!(
+        whole - exact > 0.01,
+        "the lenses matter here: {whole} against {exact}"
+    );
+}
