@@ -777,9 +777,21 @@ fn ctrl_c_stops_a_run_with_complete_outputs() {
     );
 }
 
-/// The `dem …` lines of the README's shell blocks (comments cut, `[optional parts]` kept).
+/// The `dem …` lines of the shell blocks of README.md and docs/*.md (comments cut,
+/// `[optional parts]` kept).
 fn readme_commands() -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string("README.md").unwrap();
+    let mut files = vec![std::path::PathBuf::from("README.md")];
+    let mut docs: Vec<_> = std::fs::read_dir("docs")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "md"))
+        .collect();
+    docs.sort();
+    files.extend(docs);
+    let text: String = files
+        .iter()
+        .map(|f| std::fs::read_to_string(f).unwrap() + "\n")
+        .collect();
     let mut out = Vec::new();
     let mut in_sh = false;
     for line in text.lines() {
@@ -801,11 +813,11 @@ fn readme_commands() -> Vec<Vec<String>> {
 }
 
 #[test]
-fn every_dem_command_in_the_readme_parses_and_names_files_that_exist() {
+fn every_dem_command_in_the_readme_and_the_docs_parses_and_names_files_that_exist() {
     use clap::Parser;
     let cmds = readme_commands();
     assert!(
-        cmds.len() >= 15,
+        cmds.len() >= 25,
         "the README shows the commands ({})",
         cmds.len()
     );
@@ -831,4 +843,43 @@ fn every_dem_command_in_the_readme_parses_and_names_files_that_exist() {
             stderr(&out)
         );
     }
+}
+
+#[test]
+fn every_link_in_the_readme_and_the_docs_names_a_file_inside_the_repository() {
+    let mut files = vec![std::path::PathBuf::from("README.md")];
+    files.extend(
+        std::fs::read_dir("docs")
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "md")),
+    );
+    let root = std::fs::canonicalize(".").unwrap();
+    let mut links = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        assert!(
+            !text.contains("../shared"),
+            "{} cites ../shared, which a clone does not have",
+            f.display()
+        );
+        // Markdown links and images: ](target) with a relative target.
+        for part in text.split("](").skip(1) {
+            let target = part.split(')').next().unwrap();
+            let target = target.split('#').next().unwrap();
+            if target.is_empty() || target.contains("://") {
+                continue;
+            }
+            let path = f.parent().unwrap().join(target);
+            let found = std::fs::canonicalize(&path)
+                .unwrap_or_else(|_| panic!("{}: the link {target} names no file", f.display()));
+            assert!(
+                found.starts_with(&root),
+                "{}: the link {target} leaves the repository",
+                f.display()
+            );
+            links += 1;
+        }
+    }
+    assert!(links >= 20, "the documents link each other ({links} links)");
 }
