@@ -283,6 +283,7 @@ fn without_a_recording_no_recorder_thread_runs_and_no_snapshot_is_built() {
             .arg(&path)
             .arg("--out")
             .arg(dir.join("out"))
+            .arg("--overwrite")
             .args(extra)
             .env("DEM_STATS", "1")
             .output()
@@ -502,19 +503,25 @@ fn a_recording_corrupted_in_the_middle_is_read_up_to_the_damage_without_a_panic(
 }
 
 #[test]
-fn a_recording_onto_a_full_disk_ends_the_run_with_its_csv_complete_and_names_the_file() {
+fn a_recording_onto_a_full_disk_is_refused_before_the_run_naming_the_file() {
+    // The file's header is written when it is opened, before the first step: a disk without
+    // room (/dev/full) is found then, and nothing runs.
     let dir = scratch("full");
     let path = box_scenario(&dir, "1e-3");
     let o = run_in(&dir, &path, &["--save".as_ref(), "/dev/full".as_ref()]);
     let err = stderr(&o);
     assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("/dev/full") && err.contains("fix:"), "{err}");
-    let rows = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
+    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        rows.lines().count() > 2 && rows.ends_with('\n'),
-        "the CSV outputs are complete"
+        err.contains("/dev/full") && err.contains("No space left") && err.contains("fix:"),
+        "{err}"
     );
+    assert_eq!(
+        err.matches("No space left").count(),
+        1,
+        "the cause once, not its chain: {err}"
+    );
+    assert!(!dir.join("out/series.csv").exists(), "nothing ran");
 }
 
 #[cfg(feature = "viewer")]

@@ -410,14 +410,26 @@ pub fn check_viewer(url: &str) -> anyhow::Result<()> {
     }
 }
 
+/// A recording file that cannot be written, found before the run (its header is written when
+/// the file is opened): bad input, naming the file, the deepest cause and the fix.
+fn cannot_save(path: &std::path::Path, e: &dyn std::error::Error) -> anyhow::Error {
+    let mut cause: &dyn std::error::Error = e;
+    while let Some(inner) = cause.source() {
+        cause = inner;
+    }
+    crate::io::error::BadInput(format!(
+        "cannot write the recording {}: {cause}\n  fix: give --save a file on a disk with free space that can be written",
+        path.display()
+    ))
+    .into()
+}
+
 fn open(sinks: &[Sink], name: &str) -> anyhow::Result<rerun::RecordingStream> {
     let builder = rerun::RecordingStreamBuilder::new("dem")
         .recording_name(name)
         .with_default_blueprint(layout::blueprint());
     let rec = match sinks {
-        [Sink::Save(path)] => builder
-            .save(path)
-            .with_context(|| format!("cannot write the recording {}", path.display()))?,
+        [Sink::Save(path)] => builder.save(path).map_err(|e| cannot_save(path, &e))?,
         [Sink::Spawn] => builder
             .spawn()
             .context("cannot start a Rerun viewer (`rerun` on PATH: pip install rerun-sdk==0.36.3); use --save FILE.rrd to record headless")?,
@@ -429,8 +441,7 @@ fn open(sinks: &[Sink], name: &str) -> anyhow::Result<rerun::RecordingStream> {
             for s in many {
                 out.push(match s {
                     Sink::Save(path) => Box::new(
-                        rerun::sink::FileSink::new(path)
-                            .with_context(|| format!("cannot write the recording {}", path.display()))?,
+                        rerun::sink::FileSink::new(path).map_err(|e| cannot_save(path, &e))?,
                     ),
                     Sink::Connect(url) => Box::new(
                         rerun::sink::GrpcSink::new(url.parse().with_context(|| format!("bad viewer URL {url}"))?),
