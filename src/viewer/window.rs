@@ -7,8 +7,6 @@
 //! log channel and, when asked, an .rrd file at the same time. The panel talks to the
 //! simulation only through the session's command channel and reads its published status.
 
-mod panel;
-
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
@@ -18,6 +16,7 @@ use anyhow::Context as _;
 use rerun::external::{eframe, egui, re_log_channel, re_viewer, tokio};
 
 use crate::io::scenario::Scenario;
+use crate::viewer::panel;
 use crate::viewer::session::{Command, Session, Status};
 use crate::watch::record::{Options, Recorder, Sink};
 
