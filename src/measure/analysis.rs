@@ -132,13 +132,12 @@ pub const PEAK_WINDOW: f64 = 0.01;
 /// the half window up to the last bit are in it, on both sides alike.
 const WINDOW_SLACK: f64 = 1.0 + 1e-9;
 
-/// The mean of `f` over the rows whose compression lies within `window/2` of row `i`'s.
-fn window_mean(rows: &[Row], i: usize, window: f64, f: impl Fn(&Row) -> f64) -> f64 {
-    let e = -rows[i].strain_zz;
+/// The mean of `y` over the samples whose `x` lies within `window/2` of sample `i`'s.
+fn window_mean(x: &[f64], y: &[f64], i: usize, window: f64) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
-    for r in rows {
-        if (-r.strain_zz - e).abs() <= WINDOW_SLACK * 0.5 * window {
-            sum += f(r);
+    for (xj, yj) in x.iter().zip(y) {
+        if (xj - x[i]).abs() <= WINDOW_SLACK * 0.5 * window {
+            sum += yj;
             n += 1;
         }
     }
@@ -148,18 +147,7 @@ fn window_mean(rows: &[Row], i: usize, window: f64, f: impl Fn(&Row) -> f64) -> 
 /// `y` averaged, at each sample, over the samples whose `x` lies within `window/2` of its own
 /// (the peak's moving average, [`PEAK_WINDOW`], on any curve: the figures draw it).
 pub fn window_average(x: &[f64], y: &[f64], window: f64) -> Vec<f64> {
-    (0..x.len())
-        .map(|i| {
-            let (mut sum, mut n) = (0.0, 0usize);
-            for (xj, yj) in x.iter().zip(y) {
-                if (xj - x[i]).abs() <= WINDOW_SLACK * 0.5 * window {
-                    sum += yj;
-                    n += 1;
-                }
-            }
-            sum / n as f64
-        })
-        .collect()
+    (0..x.len()).map(|i| window_mean(x, y, i, window)).collect()
 }
 
 /// Computes the strain-derived parts of a [`Summary`] from the rows; the caller fills in the
@@ -190,8 +178,9 @@ pub fn summarize(rows: &[Row]) -> Summary {
         .unwrap();
     s.peak_deviator = smoothed[k];
     s.peak_strain = e(&rows[k]);
-    s.peak_sigma_zz = window_mean(rows, k, PEAK_WINDOW, |r| r.sigma_zz_wall);
-    s.peak_sigma_xx = window_mean(rows, k, PEAK_WINDOW, |r| r.sigma_xx_wall);
+    let column = |f: fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+    s.peak_sigma_zz = window_mean(&es, &column(|r| r.sigma_zz_wall), k, PEAK_WINDOW);
+    s.peak_sigma_xx = window_mean(&es, &column(|r| r.sigma_xx_wall), k, PEAK_WINDOW);
     let e_end = rows.iter().map(e).fold(0.0, f64::max);
     let late: Vec<f64> = rows
         .iter()
