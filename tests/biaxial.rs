@@ -275,6 +275,7 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
         ("macroscopic cohesion against kc/k2", "["),
         ("peak σzz − σxx against kc", "±"),
         ("peak σzz − σxx against μ", "±"),
+        ("kt/k2=1", "["),
     ] {
         let line = table
             .lines()
@@ -315,5 +316,35 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
         );
     }
     let bytes = std::fs::read(out.join("fig5-mohr-cohesion").join("cohesion.png")).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG"));
+    // A friction sweep at one pressure has no tangent to fit: its realisations scatter about one
+    // circle per μ.
+    let friction: dem::measure::ensemble::Fits = serde_json::from_str(
+        &std::fs::read_to_string(out.join("fig8-friction-p200").join("fits.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(friction.groups.is_empty(), "{:?}", friction.groups);
+    // The sensitivity: the kt group against the base, on the same packings (kt is not read by
+    // the frictionless preparation), with the tornado chart.
+    let sens: dem::measure::ensemble::Fits = serde_json::from_str(
+        &std::fs::read_to_string(out.join("sensitivity").join("fits.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(sens.reference.as_deref(), Some("base"));
+    assert_eq!(sens.sensitivity.len(), 1);
+    let d = &sens.sensitivity[0];
+    assert_eq!(d.label, "kt/k2=1");
+    assert_eq!(d.pressures, [100.0, 500.0]);
+    let (b, k) = (&sens.groups[0], &sens.groups[1]);
+    assert_eq!(
+        d.friction_angle_deg,
+        k.fit.friction_angle_deg - b.fit.friction_angle_deg
+    );
+    let prepared = |name: &str| {
+        let s = &sens.runs.iter().find(|(n, _)| n == name).unwrap().1;
+        (s.area_fraction_prepared, s.area_fraction_bulk)
+    };
+    assert_eq!(prepared("base-p500-s02"), prepared("kt1-p500-s02"));
+    let bytes = std::fs::read(out.join("sensitivity").join("tornado.png")).unwrap();
     assert!(bytes.starts_with(b"\x89PNG"));
 }

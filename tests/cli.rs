@@ -883,3 +883,73 @@ fn every_link_in_the_readme_and_the_docs_names_a_file_inside_the_repository() {
     }
     assert!(links >= 20, "the documents link each other ({links} links)");
 }
+
+#[test]
+fn a_runs_set_changes_that_scenario_field_and_a_wrong_one_is_refused_naming_it() {
+    // The tiny sensitivity sweep: kt = k2 by a dotted key and by a [run.set] table.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/paper-tiny/sensitivity.toml");
+    let sweep = dem::experiments::sweep::load(&path).unwrap();
+    let kt = |k: usize| sweep.scenarios[k].law.friction.unwrap().kt;
+    let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
+    for (k, name) in names.iter().enumerate() {
+        let want = if name.starts_with("kt1") { 1e5 } else { 2e4 };
+        assert_eq!(kt(k), want, "{name}");
+        assert_eq!(
+            sweep.groups[k],
+            if name.starts_with("kt1") {
+                "kt/k2=1"
+            } else {
+                "base"
+            }
+        );
+    }
+    // The change is kt alone: the same preparation as the base's run of that pressure and seed.
+    let key = |k: usize| dem::experiments::biaxial::preparation_key(&sweep.scenarios[k]);
+    let base = names.iter().position(|n| *n == "base-p500-s02").unwrap();
+    let changed = names.iter().position(|n| *n == "kt1-p500-s02").unwrap();
+    assert_eq!(key(base), key(changed));
+    // A field the scenario has not, a run key set through `set`, a negative value, an unknown
+    // reference: exit 2, naming the run's `set` (or `reference`) and the field.
+    let dir = scratch("bad-set");
+    std::fs::copy(
+        path.with_file_name("biaxial-mu05.toml"),
+        dir.join("biaxial-mu05.toml"),
+    )
+    .unwrap();
+    for (set, names) in [
+        (
+            "set = { \"contact.kt_typo\" = 1e5 }",
+            vec!["run[0].set", "kt_typo"],
+        ),
+        ("set = { \"contact.mu\" = 0.3 }", vec!["run[0].set", "`mu`"]),
+        (
+            "set = { \"contact.k2\" = -3.0 }",
+            vec!["run[0].set", "contact.k2", "> 0"],
+        ),
+        (
+            "group = \"a\"\n[run.set]\nbiaxial.wall_mass = 0.0",
+            vec!["run[0].set", "biaxial.wall_mass"],
+        ),
+        (
+            "group = \"x\"",
+            vec!["reference", "\"none\" is no run's group"],
+        ),
+    ] {
+        let sweep = dir.join("sweep.toml");
+        std::fs::write(
+            &sweep,
+            format!("base = \"biaxial-mu05.toml\"\nreference = \"none\"\n[[run]]\nname = \"a\"\n{set}\n"),
+        )
+        .unwrap();
+        let out = dem().arg("check").arg(&sweep).output().unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{set}: {err}");
+        for n in names {
+            assert!(
+                err.contains(n) && err.contains("fix:"),
+                "{set}: `{n}` in {err}"
+            );
+        }
+    }
+}

@@ -2,7 +2,8 @@
 //! bulk area fraction, on constructed data with known answers.
 
 use dem::measure::box_state::{bulk_area_fraction, lens_area};
-use dem::measure::ensemble::{fit_interval, Stat};
+use dem::measure::ensemble::{fit_interval, Group, Stat};
+use dem::measure::sensitivity::sensitivity;
 use dem::model::particles::Particles;
 use dem::model::walls::box_walls;
 use glam::DVec2;
@@ -123,4 +124,99 @@ fn overlapping_disks_are_not_counted_twice_in_the_bulk() {
         whole - exact > 0.01,
         "the lenses matter here: {whole} against {exact}"
     );
+}
+
+/// Circles (σ3, σ1) on the Mohr–Coulomb tangent of angle `phi_deg` and cohesion `c`, at five
+/// pressures, each with four realisations scattered by ±`spread` % of σ3 about it.
+fn tangent_points(phi_deg: f64, c: f64, spread: f64) -> Vec<Vec<(f64, f64)>> {
+    let phi = phi_deg.to_radians();
+    [20.0, 50.0, 100.0, 200.0, 500.0]
+        .iter()
+        .map(|&s3: &f64| {
+            let s1 = (s3 * (1.0 + phi.sin()) + 2.0 * c * phi.cos()) / (1.0 - phi.sin());
+            [-1.5, -0.5, 0.5, 1.5]
+                .iter()
+                .map(|k| {
+                    let dq = k * spread * s3 / 100.0;
+                    (s3 - dq, s1 + dq)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn group_of(label: &str, points: &[Vec<(f64, f64)>], dilatancy: f64) -> Group {
+    let all: Vec<(f64, f64)> = points.iter().flatten().copied().collect();
+    Group {
+        label: label.into(),
+        fit: dem::measure::analysis::mohr_coulomb(&all).unwrap(),
+        interval: fit_interval(points),
+        pressures: vec![20.0, 50.0, 100.0, 200.0, 500.0],
+        dilatancy_slope: points
+            .iter()
+            .map(|_| {
+                Stat::of(&[
+                    dilatancy - 0.03,
+                    dilatancy - 0.01,
+                    dilatancy + 0.01,
+                    dilatancy + 0.03,
+                ])
+            })
+            .collect(),
+        ..Group::default()
+    }
+}
+
+#[test]
+fn a_change_that_raises_the_friction_angle_by_five_degrees_is_measured_as_five_within_its_interval()
+{
+    // The reference on the 25° tangent, the changed group on the 30° one (the same cohesion),
+    // both scattered: Δφ = 5° lies in the bootstrap's interval and 0 does not; Δc holds 0; the
+    // dilatancy, 0.1 higher at every pressure, differs by 0.1.
+    let base = tangent_points(25.0, 2.0, 2.0);
+    let changed = tangent_points(30.0, 2.0, 2.0);
+    let groups = [
+        group_of("base", &base, 0.3),
+        group_of("stiffer", &changed, 0.4),
+    ];
+    let d = sensitivity("base", &groups, &[base.clone(), changed.clone()]);
+    assert_eq!(d.len(), 1);
+    let d = &d[0];
+    assert_eq!(d.label, "stiffer");
+    assert!(
+        (d.friction_angle_deg - 5.0).abs() < 0.05,
+        "Δφ = {}",
+        d.friction_angle_deg
+    );
+    let [lo, hi] = d.friction_angle_deg_95.unwrap();
+    assert!(lo < 5.0 && 5.0 < hi && lo > 0.0, "[{lo}, {hi}]");
+    let [clo, chi] = d.cohesion_95.unwrap();
+    assert!(clo < 0.0 && 0.0 < chi, "Δc in [{clo}, {chi}]");
+    assert!(
+        (d.dilatancy - 0.1).abs() < 1e-12,
+        "Δ dilatancy = {}",
+        d.dilatancy
+    );
+    assert_eq!(d.pressures, vec![20.0, 50.0, 100.0, 200.0, 500.0]);
+    // t(30 df) · √(5 · 2 · se²) / 5, se = sd/2 of the four slopes.
+    let se = Stat::of(&[-0.03, -0.01, 0.01, 0.03]).se;
+    let h = d.dilatancy_95.unwrap();
+    assert!(
+        (h - 2.042 * (10.0f64).sqrt() * se / 5.0).abs() < 1e-12,
+        "{h}"
+    );
+}
+
+#[test]
+fn a_group_identical_to_the_reference_differs_from_it_by_nothing() {
+    let base = tangent_points(28.0, -4.0, 3.0);
+    let groups = [group_of("base", &base, 0.5), group_of("same", &base, 0.5)];
+    let d = &sensitivity("base", &groups, &[base.clone(), base.clone()])[0];
+    assert_eq!(d.friction_angle_deg, 0.0);
+    assert_eq!(d.cohesion, 0.0);
+    assert_eq!(d.dilatancy, 0.0);
+    let [lo, hi] = d.friction_angle_deg_95.unwrap();
+    assert!(lo < 0.0 && 0.0 < hi, "[{lo}, {hi}]");
+    // Without a reference of that name there is nothing to compare with.
+    assert!(sensitivity("other", &groups, &[base.clone(), base]).is_empty());
 }

@@ -27,6 +27,26 @@ pub(crate) fn check(path: &Path) -> anyhow::Result<ExitCode> {
                 match s.law.normal { NormalModel::Luding(l) => l.kc, NormalModel::Linear(_) => 0.0 },
                 b.period, biaxial::inertial_number(s), s.steps, biaxial::preparation_key(s)
             );
+            let set: Vec<String> = (r.set.iter().flat_map(crate::experiments::sweep::flat_set))
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect();
+            if r.group.is_some() || !set.is_empty() {
+                println!(
+                    "  {:<16} group {}{}",
+                    "",
+                    r.group
+                        .as_deref()
+                        .map_or("(by μ, kc)".into(), |g| format!("\"{g}\"")),
+                    if set.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; set {}", set.join(", "))
+                    }
+                );
+            }
+        }
+        if let Some(r) = &sweep.spec.reference {
+            println!("  every group is compared with \"{r}\" (sensitivity.md, tornado.png)");
         }
         return Ok(ExitCode::SUCCESS);
     }

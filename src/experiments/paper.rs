@@ -11,13 +11,16 @@ use crate::experiments::sweep;
 use crate::measure::ensemble::{Fits, Group};
 use crate::measure::ensemble::{PointStats, Stat};
 
-/// The figure sweeps, by file stem in `scenarios/paper/`.
-pub const SWEEPS: [&str; 5] = [
+/// The figure sweeps and the sensitivity study, by file stem in `scenarios/paper/`. The system
+/// size's sensitivity (`sensitivity-size.toml`) is not among them: its 7800-disk preparations
+/// alone take longer than all of these (docs/biaxial-test.md); run it with `dem sweep`.
+pub const SWEEPS: [&str; 6] = [
     "fig6-7-pressure-mu05",
     "fig5-mohr-cohesion",
     "fig3-cohesion-p100",
     "fig4-cohesion-p500",
     "fig8-friction-p200",
+    "sensitivity",
 ];
 
 /// Runs every figure sweep (all at once, all cores) into `out/<sweep>/` and returns the
@@ -192,5 +195,17 @@ pub fn agreement(fits: &[Fits]) -> String {
         "| peak σzz − σxx against μ, p = 200 (N/m) | grows with μ | {} | fig8 |",
         peaks(friction)
     );
+    if let Some((sens, r)) = fits.get(5).and_then(|f| Some((f, f.reference.as_deref()?))) {
+        let base = sens.groups.iter().find(|g| g.label == r);
+        let _ = writeln!(
+            t,
+            "\n## What moves the results: one parameter at a time from the base (sensitivity)\n"
+        );
+        t.push_str(&crate::measure::sensitivity::table(
+            r,
+            base,
+            &sens.sensitivity,
+        ));
+    }
     t
 }

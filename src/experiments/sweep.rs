@@ -30,6 +30,10 @@ pub struct SweepSpec {
     /// differ only in the seed of the particle placement (the run's `seed`, or the base's, then
     /// the next ones). Default 1: the run as written. `--seeds` overrides it.
     pub seeds: Option<u32>,
+    /// A sensitivity study: the `group` every other group is compared with. The sweep then also
+    /// writes `sensitivity.md` and `tornado.png`: Δφ, Δc (bootstrap over seeds of both groups)
+    /// and Δ dilatancy (matched pressures) of each group against this one.
+    pub reference: Option<String>,
     /// The runs.
     #[serde(rename = "run")]
     pub runs: Vec<RunSpec>,
@@ -53,6 +57,12 @@ pub struct RunSpec {
     pub final_strain: Option<f64>,
     /// Seed of the particle placement.
     pub seed: Option<u64>,
+    /// The Mohr–Coulomb fit this run enters (default: one fit per μ and kc). Runs of one group
+    /// share everything but the pressure (and the loading period that goes with it).
+    pub group: Option<String>,
+    /// Any other scenario field, by its dotted path: `set = { "contact.kt" = 1e5,
+    /// "biaxial.wall_mass" = 2e-4 }` (or a `[run.set]` table). Checked as the base is.
+    pub set: Option<toml::Table>,
 }
 
 /// A loaded sweep: its runs as checked scenarios.
@@ -66,6 +76,8 @@ pub struct Sweep {
     /// Per run (of `spec.runs`, after the expansion into seeds), the name of the [[run]] it
     /// realises: the point of the sweep whose statistics it enters.
     pub points: Vec<String>,
+    /// Per run, the `group` of its [[run]] ("" when none: grouped by μ and kc).
+    pub groups: Vec<String>,
 }
 
 /// The most realisations a sweep's point may have.
@@ -95,7 +107,7 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
 
 fn read(path: &Path, seeds_flag: Option<u32>) -> anyhow::Result<Sweep> {
     let text = crate::io::output::read_input(path, "sweep file")?;
-    let mut spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed", toml_error(path, &text, &e)))?;
+    let mut spec: SweepSpec = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}\n  fix: a sweep file has `base = \"biaxial.toml\"` and [[run]] tables with name and any of pressure, mu, kc, period, final_strain, seed, group, set (docs/cli.md, \"Sweep files\")", toml_error(path, &text, &e)))?;
     anyhow::ensure!(
         !spec.runs.is_empty(),
         "{}: no [[run]] tables: nothing to sweep\n  fix: add [[run]] tables, each with a name and any of pressure, mu, kc, period, final_strain, seed",
@@ -105,6 +117,8 @@ fn read(path: &Path, seeds_flag: Option<u32>) -> anyhow::Result<Sweep> {
     let base_text = crate::io::output::read_input(&base, "scenario file")
         .with_context(|| format!("{}: field `base`", path.display()))?;
     let base_spec: ScenarioSpec = toml::from_str(&base_text)
+        .map_err(|e| anyhow::anyhow!("{}", toml_error(&base, &base_text, &e)))?;
+    let base_table: toml::Table = toml::from_str(&base_text)
         .map_err(|e| anyhow::anyhow!("{}", toml_error(&base, &base_text, &e)))?;
     anyhow::ensure!(
         base_spec.biaxial.is_some(),
@@ -132,6 +146,7 @@ fn read(path: &Path, seeds_flag: Option<u32>) -> anyhow::Result<Sweep> {
     let base_seed = base_spec.particles.generate.as_ref().map_or(0, |g| g.seed);
     let mut scenarios = Vec::new();
     let mut points = Vec::new();
+    let mut groups = Vec::new();
     let mut expanded = Vec::new();
     for (k, run) in spec.runs.iter().enumerate() {
         let field = format!("run[{k}].name");
@@ -172,7 +187,16 @@ fn read(path: &Path, seeds_flag: Option<u32>) -> anyhow::Result<Sweep> {
                     ));
                 }
             }
-            let mut s = base_spec.clone();
+            let mut s = match &run.set {
+                None => base_spec.clone(),
+                Some(set) => overridden(&base_table, set).map_err(|(key, problem)| {
+                    err(
+                        &format!("run[{k}].set"),
+                        format!("`{key}`: {problem}"),
+                        "name scenario fields by their section, e.g. \"contact.kt\" = 1e5 or \"biaxial.wall_mass\" = 2e-4 (docs/cli.md, \"Sweep files\"); pressure, mu, kc, period, final_strain and seed are the run's own keys",
+                    )
+                })?,
+            };
             apply(&mut s, &run);
             let scenario = Scenario::from_spec(&base, &base_text, s).map_err(|e| {
                 // A value the run sets is the run's: its line in the sweep file.
@@ -180,16 +204,32 @@ fn read(path: &Path, seeds_flag: Option<u32>) -> anyhow::Result<Sweep> {
                     .iter()
                     .find(|(_, f)| *f == e.field)
                     .map(|(k, _)| *k);
+                let in_set = (run.set.iter().flat_map(flat_set)).any(|(f, _)| f == e.field);
                 match key.filter(|key| {
                     crate::io::scenario::line_of(&text, &format!("run[{k}].{key}")).is_some()
                 }) {
                     Some(key) => err(&format!("run[{k}].{key}"), e.problem.clone(), &e.fix),
+                    None if in_set => err(
+                        &format!("run[{k}].set"),
+                        format!("`{}`: {}", e.field, e.problem),
+                        &e.fix,
+                    ),
                     None => anyhow::anyhow!("run \"{}\" of {}: {e}", run.name, path.display()),
                 }
             })?;
             scenarios.push(scenario);
             points.push(spec.runs[k].name.clone());
+            groups.push(run.group.clone().unwrap_or_default());
             expanded.push(run);
+        }
+    }
+    if let Some(r) = &spec.reference {
+        if !groups.contains(r) {
+            return Err(err(
+                "reference",
+                format!("reference = \"{r}\" is no run's group"),
+                "name the group the others are compared with, e.g. reference = \"base\" and group = \"base\" in its [[run]] tables",
+            ));
         }
     }
     spec.runs = expanded;
@@ -199,12 +239,15 @@ fn read(path: &Path, seeds_flag: Option<u32>) -> anyhow::Result<Sweep> {
         spec,
         scenarios,
         points,
+        groups,
     })
 }
 
 /// The files and folders a sweep writes into its `--out` beside the runs' folders.
-pub const SWEEP_OUTPUTS: [&str; 8] = [
+pub const SWEEP_OUTPUTS: [&str; 10] = [
     "fits.json",
+    "sensitivity.md",
+    "tornado.png",
     "stress_strain.png",
     "volume_strain.png",
     "mohr.png",
@@ -243,6 +286,54 @@ fn bad_run_name(name: &str) -> Option<&'static str> {
         return Some("is the name of one of the sweep's own outputs");
     }
     None
+}
+
+/// `set`'s values by their full dotted paths (`"contact.kt" = 1e5` and `[run.set] contact.kt =
+/// 1e5` both give `contact.kt`).
+pub fn flat_set(set: &toml::Table) -> Vec<(String, toml::Value)> {
+    fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(sub) => walk(&key, sub, out),
+                v => out.push((key, v.clone())),
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk("", set, &mut out);
+    out
+}
+
+/// The base's table with `set` laid over it, read as a scenario; or the key at fault and why.
+fn overridden(base: &toml::Table, set: &toml::Table) -> Result<ScenarioSpec, (String, String)> {
+    let mut t = base.clone();
+    for (key, v) in flat_set(set) {
+        if let Some((own, _)) = RUN_KEYS.iter().find(|(_, f)| *f == key) {
+            return Err((key, format!("set it with the run's key `{own}`")));
+        }
+        let mut at = &mut t;
+        let mut parts: Vec<&str> = key.split('.').collect();
+        let leaf = parts.pop().expect("split gives one part");
+        for head in parts {
+            let sub = at
+                .entry(head)
+                .or_insert_with(|| toml::Value::Table(Default::default()));
+            at = match sub.as_table_mut() {
+                Some(sub) => sub,
+                None => return Err((key.clone(), format!("`{head}` is a value, not a section"))),
+            };
+        }
+        at.insert(leaf.to_owned(), v);
+    }
+    let keys: Vec<String> = flat_set(set).into_iter().map(|(k, _)| k).collect();
+    toml::Value::Table(t)
+        .try_into::<ScenarioSpec>()
+        .map_err(|e| (keys.join(", "), short_numbers(e.message())))
 }
 
 fn apply(s: &mut ScenarioSpec, run: &RunSpec) {
@@ -431,24 +522,44 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
         .map(|n| PointStats::of(n, &of_point(n)))
         .collect();
     let mut groups: Vec<Group> = Vec::new();
-    let mut keys: Vec<(f64, f64)> = runs.iter().map(|(_, s)| (s.mu, s.kc)).collect();
-    keys.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    keys.dedup();
-    for (mu, kc) in keys {
-        let circles_of = |n: &str| -> Vec<(f64, f64)> {
-            of_point(n)
-                .iter()
-                .filter(|(_, s)| s.mu == mu && s.kc == kc)
-                .map(|(_, s)| (s.peak_sigma_xx, s.peak_sigma_zz))
-                .collect()
-        };
-        let by_point: Vec<Vec<(f64, f64)>> = names
-            .iter()
-            .map(|n| circles_of(n))
-            .filter(|c| !c.is_empty())
+    let mut circles_by_group: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
+    // The groups: the runs' own (in file order), then one per (μ, kc) of the ungrouped runs.
+    let mut labels: Vec<&str> = Vec::new();
+    for g in &sweep.groups {
+        if !labels.contains(&g.as_str()) {
+            labels.push(g);
+        }
+    }
+    labels.sort_by_key(|l| l.is_empty());
+    for label in labels {
+        let member = |k: usize| sweep.groups[k] == label;
+        let mut keys: Vec<(f64, f64)> = (runs.iter().enumerate())
+            .filter(|(k, _)| member(*k))
+            .map(|(_, (_, s))| (s.mu, s.kc))
             .collect();
-        let circles: Vec<(f64, f64)> = by_point.iter().flatten().copied().collect();
-        if let Some(fit) = analysis::mohr_coulomb(&circles) {
+        keys.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        keys.dedup();
+        for (mu, kc) in keys {
+            let of = |k: usize| member(k) && runs[k].1.mu == mu && runs[k].1.kc == kc;
+            let by_point: Vec<Vec<(f64, f64)>> = names
+                .iter()
+                .map(|n| {
+                    (0..runs.len())
+                        .filter(|&k| of(k) && sweep.points[k] == *n)
+                        .map(|k| (runs[k].1.peak_sigma_xx, runs[k].1.peak_sigma_zz))
+                        .collect::<Vec<_>>()
+                })
+                .filter(|c| !c.is_empty())
+                .collect();
+            // A tangent needs two pressures: the realisations of one point scatter about one
+            // circle, and a line through them is noise (a friction sweep at one p has no fit).
+            if by_point.len() < 2 {
+                continue;
+            }
+            let circles: Vec<(f64, f64)> = by_point.iter().flatten().copied().collect();
+            let Some(fit) = analysis::mohr_coulomb(&circles) else {
+                continue;
+            };
             let k2 = sweep
                 .scenarios
                 .iter()
@@ -458,22 +569,45 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                 })
                 .next()
                 .unwrap_or(1.0);
+            let mine: Vec<&PointStats> = (points.iter())
+                .filter(|p| (0..runs.len()).any(|k| of(k) && sweep.points[k] == p.name))
+                .collect();
             groups.push(Group {
+                label: label.to_owned(),
                 mu,
                 kc,
                 kc_over_k2: kc / k2,
                 fit,
                 interval: fit_interval(&by_point),
+                pressures: mine.iter().map(|p| p.pressure).collect(),
+                dilatancy_slope: mine.iter().map(|p| p.dilatancy_slope).collect(),
             });
+            circles_by_group.push(by_point);
         }
     }
+    let sensitivity = match &sweep.spec.reference {
+        Some(r) => crate::measure::sensitivity::sensitivity(r, &groups, &circles_by_group),
+        None => Vec::new(),
+    };
     let fits = Fits {
         title: sweep.spec.title.clone(),
         runs,
         groups,
         points,
+        reference: sweep.spec.reference.clone(),
+        sensitivity,
     };
     std::fs::write(out.join("fits.json"), serde_json::to_string_pretty(&fits)?)?;
     crate::experiments::sweep_figures::sweep_plots(out, &fits)?;
+    if let Some(r) = &sweep.spec.reference {
+        let base = fits.groups.iter().find(|g| &g.label == r);
+        let table = crate::measure::sensitivity::table(r, base, &fits.sensitivity);
+        std::fs::write(out.join("sensitivity.md"), table)?;
+        crate::experiments::sweep_figures::tornado_plot(
+            &out.join("tornado.png"),
+            &fits.title,
+            &fits.sensitivity,
+        )?;
+    }
     Ok(fits)
 }

@@ -294,3 +294,97 @@ fn cohesion_plot(
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
     finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
+
+/// A tornado chart of a sensitivity study: per change (rows, by |Δφ|), Δφ, Δ dilatancy and Δc
+/// against the reference as bars with their 95 % intervals, one panel each.
+pub fn tornado_plot(
+    path: &Path,
+    title: &str,
+    deltas: &[crate::measure::ensemble::Delta],
+) -> anyhow::Result<()> {
+    crate::io::plots::fonts();
+    let mut rows: Vec<&crate::measure::ensemble::Delta> = deltas.iter().collect();
+    rows.sort_by(|a, b| {
+        (a.friction_angle_deg.abs())
+            .total_cmp(&b.friction_angle_deg.abs())
+            .reverse()
+    });
+    let n = rows.len().max(1);
+    let height = 140 + 38 * n as u32;
+    let root = BitMapBackend::new(path, (1500, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(
+        &format!("{title}: change against the reference (95 % intervals over seeds)"),
+        ("sans-serif", 24),
+    )?;
+    let panels = root.split_evenly((1, 3));
+    type Row<'a> = (f64, Option<[f64; 2]>);
+    let columns: [(&str, Box<dyn Fn(&crate::measure::ensemble::Delta) -> Row>); 3] = [
+        (
+            "Δφ (degrees)",
+            Box::new(|d| (d.friction_angle_deg, d.friction_angle_deg_95)),
+        ),
+        (
+            "Δ dilatancy slope",
+            Box::new(|d| {
+                let h = d.dilatancy_95.unwrap_or(0.0);
+                (d.dilatancy, Some([d.dilatancy - h, d.dilatancy + h]))
+            }),
+        ),
+        ("Δc (N/m)", Box::new(|d| (d.cohesion, d.cohesion_95))),
+    ];
+    for (k, (panel, (desc, of))) in panels.iter().zip(columns.iter()).enumerate() {
+        let values: Vec<Row> = rows.iter().map(|d| of(d)).collect();
+        let xr = range(
+            (values.iter())
+                .flat_map(|(v, r)| [*v, r.map_or(*v, |r| r[0]), r.map_or(*v, |r| r[1])])
+                .chain([0.0]),
+            0.1,
+        );
+        let labels: Vec<String> = rows.iter().map(|d| d.label.clone()).collect();
+        let mut chart = ChartBuilder::on(panel)
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(if k == 0 { 190 } else { 10 })
+            .build_cartesian_2d(xr, -0.5..(n as f64 - 0.5))?;
+        chart
+            .configure_mesh()
+            .x_desc(*desc)
+            .y_labels(n)
+            .y_label_formatter(&|y| {
+                let i = y.round() as usize;
+                if k == 0 && (y - y.round()).abs() < 1e-6 {
+                    labels
+                        .get(n - 1 - i.min(n - 1))
+                        .cloned()
+                        .unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .label_style(("sans-serif", 15))
+            .disable_y_mesh()
+            .draw()?;
+        let color = Palette99::pick(k).to_rgba();
+        for (i, (v, r)) in values.iter().enumerate() {
+            let y = (n - 1 - i) as f64;
+            chart.draw_series([Rectangle::new(
+                [(0.0, y - 0.3), (*v, y + 0.3)],
+                color.mix(0.6).filled(),
+            )])?;
+            if let Some([lo, hi]) = r {
+                chart.draw_series([ErrorBar::new_horizontal(
+                    y,
+                    *lo,
+                    *v,
+                    *hi,
+                    BLACK.filled(),
+                    10,
+                )])?;
+            }
+        }
+        chart.draw_series(LineSeries::new([(0.0, -0.5), (0.0, n as f64 - 0.5)], BLACK))?;
+    }
+    root.present()?;
+    Ok(())
+}

@@ -29,12 +29,7 @@ impl Stat {
     /// Half the width of the 95 % interval of the mean, t_{0.975, n−1}·se (Student's t: with
     /// four realisations t = 3.18, not 1.96). `None` for fewer than two realisations.
     pub fn half_width_95(&self) -> Option<f64> {
-        const T: [f64; 30] = [
-            12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-            2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-            2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-        ];
-        (self.n >= 2).then(|| T.get(self.n - 2).copied().unwrap_or(1.96) * self.se)
+        (self.n >= 2).then(|| t_975(self.n - 1) * self.se)
     }
 
     /// `mean ± half width (n)` with `digits` decimals, or the mean alone for one realisation.
@@ -67,6 +62,18 @@ impl Stat {
             n,
         }
     }
+}
+
+/// Student's t_{0.975} for `df` degrees of freedom (1.96 beyond 30).
+pub fn t_975(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    df.checked_sub(1)
+        .and_then(|i| T.get(i).copied())
+        .unwrap_or(1.96)
 }
 
 /// One point of a sweep over its realisations.
@@ -183,7 +190,7 @@ pub fn fit_interval(points: &[Vec<(f64, f64)>]) -> FitInterval {
 }
 
 /// The `q`-quantile of sorted `v` (linear between ranks).
-fn percentile(v: &[f64], q: f64) -> f64 {
+pub(crate) fn percentile(v: &[f64], q: f64) -> f64 {
     let x = q * (v.len() - 1) as f64;
     let (i, f) = (x.floor() as usize, x - x.floor());
     if i + 1 < v.len() {
@@ -220,7 +227,7 @@ fn regression_errors(circles: &[(f64, f64)]) -> Option<(f64, f64)> {
 }
 
 /// SplitMix64: a small, fixed-seed generator, so that a sweep's intervals are reproducible.
-struct SplitMix(u64);
+pub(crate) struct SplitMix(pub(crate) u64);
 
 impl SplitMix {
     fn next(&mut self) -> u64 {
@@ -232,7 +239,7 @@ impl SplitMix {
     }
 
     /// Uniform in 0..n (n ≥ 1; the modulo's bias is below 2⁻⁵⁰ for the counts used).
-    fn below(&mut self, n: usize) -> usize {
+    pub(crate) fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize
     }
 }
@@ -249,11 +256,19 @@ pub struct Fits {
     /// Every point of the sweep (a [[run]]) over its realisations (seeds).
     #[serde(default)]
     pub points: Vec<PointStats>,
+    /// With a sweep's `reference` (that group's label): every other group against it.
+    #[serde(default)]
+    pub reference: Option<String>,
+    #[serde(default)]
+    pub sensitivity: Vec<Delta>,
 }
 
 /// Runs that share μ and kc, fitted over their pressures.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct Group {
+    /// The runs' `group` ("" for a group made by μ and kc).
+    #[serde(default)]
+    pub label: String,
     /// Friction μ.
     pub mu: f64,
     /// kc, N/m.
@@ -265,4 +280,28 @@ pub struct Group {
     /// Its intervals: a bootstrap over each point's realisations, and the regression's errors.
     #[serde(default)]
     pub interval: FitInterval,
+    /// Its points' pressures, N/m, and their dilatancy slopes over realisations.
+    #[serde(default)]
+    pub pressures: Vec<f64>,
+    #[serde(default)]
+    pub dilatancy_slope: Vec<Stat>,
+}
+
+/// One group of a sensitivity study against the reference (measured by
+/// [`crate::measure::sensitivity`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Delta {
+    /// The group's label.
+    pub label: String,
+    /// φ_group − φ_reference, degrees, and its 95 % interval.
+    pub friction_angle_deg: f64,
+    pub friction_angle_deg_95: Option<[f64; 2]>,
+    /// c_group − c_reference, N/m, and its 95 % interval.
+    pub cohesion: f64,
+    pub cohesion_95: Option<[f64; 2]>,
+    /// Dilatancy slope, group − reference, and the half width of its 95 % interval.
+    pub dilatancy: f64,
+    pub dilatancy_95: Option<f64>,
+    /// The pressures both groups have, N/m.
+    pub pressures: Vec<f64>,
 }
