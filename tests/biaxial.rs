@@ -348,3 +348,69 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
     let bytes = std::fs::read(out.join("sensitivity").join("tornado.png")).unwrap();
     assert!(bytes.starts_with(b"\x89PNG"));
 }
+
+/// The folder [`prepared_with`] used for `name` (not emptied).
+fn scratch_kept(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("dem-biaxial-test-{}-{name}", std::process::id()))
+}
+
+/// The tiny μ = 0 base with `extra` added to its [biaxial] section (and kc = kc), prepared into a
+/// fresh cache: the relaxed packing and its box state.
+fn prepared_with(name: &str, kc: f64, extra: &str) -> (dem::engine::world::World, f64) {
+    let base = std::fs::read_to_string(data("paper-tiny/biaxial-mu0.toml")).unwrap();
+    let text = base
+        .replace("kc = 0.0", &format!("kc = {kc:?}"))
+        .replace("period = 0.02\n", &format!("period = 0.02\n{extra}\n"));
+    let dir = scratch(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, &text).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    let w = biaxial::prepared(&s, &dir.join("cache"), &dem::engine::diagnostics::NEVER).unwrap();
+    let walls = dem::model::walls::BoxWalls::default();
+    let phi = w.particles.total_area() / walls.area(&w.walls);
+    (w, phi)
+}
+
+#[test]
+fn a_packing_preloaded_at_500_and_brought_to_100_n_per_m_is_relaxed_at_100_and_denser() {
+    // Luding's law keeps the plastic overlap of the pre-load (δ0 = (1 − k1/k2) δmax): unloaded
+    // to 100 N/m, the packing stays denser than one prepared at 100 N/m, and it is relaxed at
+    // the run's pressure (both wall stresses and the contact stresses within 1 % of it).
+    let (own, phi_own) = prepared_with("own-preload", 0.0, "");
+    let (pre, phi_pre) = prepared_with("common-preload", 0.0, "preparation_pressure = 500.0");
+    for (w, label) in [(&own, "own"), (&pre, "pre-loaded")] {
+        let b = measure_box(w, dem::model::walls::BoxWalls::default());
+        for (v, what) in [
+            (b.wall_xx, "σxx wall"),
+            (b.wall_zz, "σzz wall"),
+            (b.stress.xx, "σxx contacts"),
+            (b.stress.zz, "σzz contacts"),
+        ] {
+            assert!((v - 100.0).abs() < 1.0, "{label}: {what} = {v} N/m");
+        }
+    }
+    assert!(
+        phi_pre > phi_own + 1e-3,
+        "pre-loaded {phi_pre} against {phi_own}"
+    );
+}
+
+#[test]
+fn with_cohesion_in_the_preparation_some_contacts_of_the_relaxed_packing_pull_and_without_none_do()
+{
+    let pulling = |w: &mut dem::engine::world::World| {
+        w.step().unwrap();
+        w.outcomes()
+            .iter()
+            .filter(|o| o.overlap > 0.0 && o.normal < 0.0)
+            .count()
+    };
+    let (mut cohesive, _) = prepared_with("cohesive-prep", 1e5, "preparation_cohesion = true");
+    let (mut plain, _) = prepared_with("cohesionless-prep", 1e5, "");
+    assert!(
+        pulling(&mut cohesive) > 0,
+        "no contact pulls after a cohesive preparation"
+    );
+    assert_eq!(pulling(&mut plain), 0, "a cohesionless preparation pulls");
+}

@@ -48,6 +48,8 @@ wall_mass = 2e-5
 wall_damping = 0.5
 preparation_speed = 0.1
 preparation_wall_mass = 3e-5
+preparation_pressure = 150.0
+preparation_cohesion = false
 relaxed_kinetic_ratio = 1e-2
 preparation_max_time = 0.5
 [recording]
@@ -228,6 +230,8 @@ fn every_scenario_field_changes_the_preparation_key_or_provably_does_not_change_
         "biaxial.pressure",
         "biaxial.preparation_speed",
         "biaxial.preparation_wall_mass",
+        "biaxial.preparation_pressure",
+        "biaxial.preparation_cohesion",
         "biaxial.relaxed_kinetic_ratio",
         "biaxial.preparation_max_time",
     ] {

@@ -30,12 +30,16 @@ pub struct PreparationInputs {
     pub walls: Vec<Wall>,
     /// Which wall is which.
     pub box_walls: BoxWalls,
-    /// The preparation's law: the scenario's normal law without cohesion, no friction.
+    /// The preparation's law: the scenario's normal law, without cohesion unless
+    /// `preparation_cohesion`, no friction.
     pub law: ContactLaw,
     /// Time step, gravity, skin, overlap limit (and the time step a diagnosis suggests).
     pub settings: Settings,
     /// The compression protocol: pressure, wall mass and damping, stages, relaxation criterion.
     pub compression: Compression,
+    /// After a pre-load at another pressure: the pressure the walls then bring the packing to
+    /// (the run's), N/m.
+    pub then_pressure: Option<f64>,
 }
 
 /// The inputs of `s`'s preparation.
@@ -45,10 +49,10 @@ pub fn preparation_inputs(s: &Scenario) -> PreparationInputs {
         particles: s.particles.clone(),
         walls: s.walls.clone(),
         box_walls: s.box_walls.unwrap_or_default(),
-        law: preparation_law(&s.law),
+        law: preparation_law(&s.law, b.preparation_cohesion),
         settings: s.settings.clone(),
         compression: Compression {
-            pressure: b.pressure,
+            pressure: b.preload(),
             wall_mass: b.preparation_mass(),
             wall_damping: b.preparation_damping(s.particles.total_area()),
             fast_speed: 2.0,
@@ -58,6 +62,7 @@ pub fn preparation_inputs(s: &Scenario) -> PreparationInputs {
             check_every: ((1e-3 / s.dt).round() as u64).max(1),
             max_steps: (b.preparation_max_time / s.dt).round() as u64,
         },
+        then_pressure: (b.preload() != b.pressure).then_some(b.pressure),
     }
 }
 
@@ -95,16 +100,22 @@ fn key_of(value: &impl Serialize) -> String {
     format!("{h:016x}")
 }
 
-/// The preparation's law: the scenario's normal law without cohesion, no friction.
-fn preparation_law(law: &ContactLaw) -> ContactLaw {
+/// The preparation's law: the scenario's normal law (without cohesion unless `cohesion`), no
+/// friction.
+fn preparation_law(law: &ContactLaw, cohesion: bool) -> ContactLaw {
     ContactLaw {
-        normal: law.normal.without_cohesion(),
+        normal: if cohesion {
+            law.normal
+        } else {
+            law.normal.without_cohesion()
+        },
         friction: None,
     }
 }
 
 /// The prepared (relaxed) packing: from `cache/prep-<key>.json` when present, else made by
-/// frictionless, cohesionless isotropic compression at p and saved there. A set `stop` ends it
+/// frictionless (and by default cohesionless) isotropic compression at p, or at the pre-load and
+/// then at p, and saved there. A set `stop` ends it
 /// early with the error [`crate::engine::diagnostics::Interrupted`] (nothing is cached).
 pub fn prepared(s: &Scenario, cache: &Path, stop: &AtomicBool) -> anyhow::Result<World> {
     prepared_watched(s, cache, &mut Unwatched, stop)
@@ -130,22 +141,62 @@ pub fn prepared_watched(
     let b = spec(s);
     // (The walls' explicit damping, γ Δt/m_w < 2, is checked with the scenario.)
     let inputs = preparation_inputs(s);
-    let mut w = World::new(inputs.particles, inputs.walls, inputs.law, inputs.settings);
-    let c = inputs.compression;
-    watch.event(
-        &w,
-        Level::Info,
-        &format!(
-            "preparation: frictionless, cohesionless isotropic compression to p = {} N/m",
-            b.pressure
-        ),
-    );
-    let relaxed =
-        prepare::compress_box(&mut w, inputs.box_walls, &c, watch, stop).map_err(|d| {
-            watch.event(&w, Level::Error, &format!("the preparation blew up: {d}"));
-            // The diagnosis stays in the error, so that `dem` exits with 3 for it as for a loading's.
-            anyhow::Error::new(d).context("the preparation blew up")
-        })?;
+    let blew_up = |w: &World, watch: &mut dyn Monitor, d: crate::engine::diagnostics::Diagnosis| {
+        watch.event(w, Level::Error, &format!("the preparation blew up: {d}"));
+        // The diagnosis stays in the error, so that `dem` exits with 3 for it as for a loading's.
+        anyhow::Error::new(d).context("the preparation blew up")
+    };
+    let (w, relaxed) = match inputs.then_pressure {
+        // Pre-loaded at another pressure: the pre-load's packing is a preparation of its own
+        // (cached under its key, so every run pre-loaded alike starts from it), then the walls are
+        // held at the run's pressure and the packing relaxed again by the same criterion (no fast
+        // stage: the packing is dense).
+        Some(p) => {
+            let mut pre = s.clone();
+            let pb = pre.spec.biaxial.as_mut().expect("a biaxial scenario");
+            pb.pressure = b.preload();
+            pb.preparation_pressure = None;
+            let mut w = prepared_watched(&pre, cache, watch, stop)?;
+            watch.event(
+                &w,
+                Level::Info,
+                &format!(
+                    "preparation: pre-loaded at {} N/m, now brought to p = {p} N/m",
+                    b.preload()
+                ),
+            );
+            let stage = Compression {
+                pressure: p,
+                wall_damping: b.stage_damping(p, w.particles.total_area()),
+                fast_speed: 0.0,
+                ..inputs.compression.clone()
+            };
+            let relaxed = prepare::compress_box(&mut w, inputs.box_walls, &stage, watch, stop)
+                .map_err(|d| blew_up(&w, watch, d))?;
+            (w, relaxed)
+        }
+        None => {
+            let mut w = World::new(inputs.particles, inputs.walls, inputs.law, inputs.settings);
+            watch.event(
+                &w,
+                Level::Info,
+                &format!(
+                    "preparation: frictionless{} isotropic compression to p = {} N/m",
+                    if b.preparation_cohesion {
+                        ", cohesive"
+                    } else {
+                        ", cohesionless"
+                    },
+                    b.pressure
+                ),
+            );
+            let relaxed =
+                prepare::compress_box(&mut w, inputs.box_walls, &inputs.compression, watch, stop)
+                    .map_err(|d| blew_up(&w, watch, d))?;
+            (w, relaxed)
+        }
+    };
+    let c = preparation_inputs(s).compression;
     if relaxed.interrupted {
         watch.event(&w, Level::Warning, "preparation: interrupted (Ctrl-C)");
         return Err(crate::engine::diagnostics::Interrupted.into());

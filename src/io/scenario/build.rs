@@ -354,8 +354,16 @@ impl Ctx {
             "the walls heavier (biaxial.wall_mass",
         );
         self.explicit_damping("biaxial.wall_damping", wall, b.wall_damping, m, dt)?;
+        if let Some(p) = b.preparation_pressure {
+            self.positive(
+                "biaxial.preparation_pressure",
+                p,
+                "the pre-load pressure in N/m",
+            )?;
+        }
         let (speed, m) = (b.closing_speed(), b.preparation_mass());
-        let damping = b.preparation_damping(particle_area);
+        // The stiffer of the two stages: the pre-load's, and the one at the run's pressure.
+        let damping = b.stage_damping(b.preload().max(b.pressure), particle_area);
         let c = damping * dt / m;
         if c >= 2.0 {
             return Err(self.err(

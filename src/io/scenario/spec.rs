@@ -164,6 +164,17 @@ pub struct BiaxialSpec {
     /// `preparation_speed = 0.1` and 1e-4 kg the paper's packings come out (bulk area fraction
     /// 0.849 at p = 20 N/m, 0.864 at 500 N/m: docs/biaxial-test.md, "The paper's packings").
     pub preparation_wall_mass: Option<f64>,
+    /// Pressure of the isotropic pre-load, N/m. Default: `pressure` (the paper: each run is
+    /// prepared at its own side pressure). With another value the packing is compressed and
+    /// relaxed at this pressure, then brought isotropically to `pressure` (the walls held at it)
+    /// and relaxed again before the shear: the runs of a sweep then share one plastic history,
+    /// and with it Luding's adhesion, which grows with the largest overlap a contact has had.
+    pub preparation_pressure: Option<f64>,
+    /// Cohesion (`contact.kc`) acts during the preparation too. Default false: the paper's
+    /// preparation is frictionless and adds cohesion only for the shear ("now with cohesive and
+    /// frictional particles"), and a cohesionless preparation is shared by every kc.
+    #[serde(default)]
+    pub preparation_cohesion: bool,
     /// The preparation is relaxed when kinetic energy < this × elastic energy and both the wall
     /// stresses and the contact-averaged stresses σxx, σzz are within 1 % of p (static
     /// equilibrium). Default 1e-2.
@@ -188,11 +199,22 @@ impl BiaxialSpec {
         self.preparation_wall_mass.unwrap_or(self.wall_mass)
     }
 
-    /// The preparation's wall damping γ = p·L/speed, kg/s, with L the side of the square box that
-    /// holds disks of total area `particle_area` (m²) at an area fraction of 0.75.
+    /// The pre-load pressure, N/m: `preparation_pressure`, or `pressure`.
+    pub fn preload(&self) -> f64 {
+        self.preparation_pressure.unwrap_or(self.pressure)
+    }
+
+    /// The preparation's wall damping γ = p·L/speed at the pre-load p, kg/s, with L the side of
+    /// the square box that holds disks of total area `particle_area` (m²) at an area fraction of
+    /// 0.75.
     pub fn preparation_damping(&self, particle_area: f64) -> f64 {
+        self.stage_damping(self.preload(), particle_area)
+    }
+
+    /// The preparation's wall damping γ = p·L/speed of a stage held at `pressure`, kg/s.
+    pub fn stage_damping(&self, pressure: f64, particle_area: f64) -> f64 {
         let side = (particle_area / 0.75).sqrt();
-        self.pressure * side / self.closing_speed()
+        pressure * side / self.closing_speed()
     }
 }
 
