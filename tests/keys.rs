@@ -310,3 +310,15 @@ fn every_scenario_field_changes_the_loading_key_or_provably_does_not_change_the_
         "only what a recording shows, the title and the length leave the loading's key alone"
     );
 }
+
+#[test]
+fn the_preparation_key_of_a_paper_scenario_is_the_one_its_cached_packings_were_saved_under() {
+    // Preparation caches outlive versions of dem (the paper runs share them for days): a new
+    // optional field must leave the keys of scenarios that do not use it as they were. This is
+    // the key of the μ = 0.5 base at p = 100 N/m, seed 1, since the calibrated preparation (J).
+    let s = Scenario::load(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper/biaxial-mu05.toml"),
+    )
+    .unwrap();
+    assert_eq!(biaxial::preparation_key(&s), "b04ac85ced554235");
+}

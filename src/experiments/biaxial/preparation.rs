@@ -38,7 +38,9 @@ pub struct PreparationInputs {
     /// The compression protocol: pressure, wall mass and damping, stages, relaxation criterion.
     pub compression: Compression,
     /// After a pre-load at another pressure: the pressure the walls then bring the packing to
-    /// (the run's), N/m.
+    /// (the run's), N/m. (Absent from the key when `None`, so that the keys of the preparations
+    /// made before it existed still hold.)
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub then_pressure: Option<f64>,
 }
 

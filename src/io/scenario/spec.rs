@@ -169,11 +169,12 @@ pub struct BiaxialSpec {
     /// relaxed at this pressure, then brought isotropically to `pressure` (the walls held at it)
     /// and relaxed again before the shear: the runs of a sweep then share one plastic history,
     /// and with it Luding's adhesion, which grows with the largest overlap a contact has had.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub preparation_pressure: Option<f64>,
     /// Cohesion (`contact.kc`) acts during the preparation too. Default false: the paper's
     /// preparation is frictionless and adds cohesion only for the shear ("now with cohesive and
     /// frictional particles"), and a cohesionless preparation is shared by every kc.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub preparation_cohesion: bool,
     /// The preparation is relaxed when kinetic energy < this × elastic energy and both the wall
     /// stresses and the contact-averaged stresses σxx, σzz are within 1 % of p (static
