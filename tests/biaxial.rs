@@ -276,6 +276,8 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
         ("peak σzz − σxx against kc", "±"),
         ("peak σzz − σxx against μ", "±"),
         ("kt/k2=1", "["),
+        ("pre-load 500, kc/k2=0", "["),
+        ("cohesive prep, kc/k2=1", "["),
     ] {
         let line = table
             .lines()
@@ -347,6 +349,37 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
     assert_eq!(prepared("base-p500-s02"), prepared("kt1-p500-s02"));
     let bytes = std::fs::read(out.join("sensitivity").join("tornado.png")).unwrap();
     assert!(bytes.starts_with(b"\x89PNG"));
+    // Runs two sweeps share are run once: fig4's are fig5's p = 500 runs, and the protocols'
+    // own pre-load at 500 N/m is the same run as the pre-load of 500 N/m at 500 N/m.
+    for (at, to) in [
+        (
+            "fig4-cohesion-p500/kc000000-s01",
+            "../fig5-mohr-cohesion/kc0-p500-s01",
+        ),
+        (
+            "fig4-cohesion-p500/kc100000-s02",
+            "../fig5-mohr-cohesion/kc1-p500-s02",
+        ),
+        (
+            "cohesion-protocols/own-kc0-p500-s01",
+            "../fig5-mohr-cohesion/kc0-p500-s01",
+        ),
+        (
+            "cohesion-protocols/pre500-kc0-p500-s02",
+            "../fig5-mohr-cohesion/kc0-p500-s02",
+        ),
+    ] {
+        assert_eq!(
+            std::fs::read_link(out.join(at)).unwrap(),
+            Path::new(to),
+            "{at}"
+        );
+    }
+    assert!(
+        std::fs::symlink_metadata(out.join("cohesion-protocols/pre500-kc0-p020-s01"))
+            .unwrap()
+            .is_dir()
+    );
 }
 
 /// The folder [`prepared_with`] used for `name` (not emptied).

@@ -123,6 +123,7 @@ fn mutated(spec: &Value, path: &str) -> Value {
             c["mu_d"] = json!(0.4);
         }
         "contact.friction_load" => *get_mut(&mut v, path) = json!("absolute_net"),
+        "biaxial.preparation_cohesion" => v["biaxial"]["preparation_cohesion"] = json!(true),
         "recording.colour" => *get_mut(&mut v, path) = json!("spin"),
         "title" => *get_mut(&mut v, path) = json!("another title"),
         "simulation.gravity" => *get_mut(&mut v, path) = json!([0.0, -2.0]),
@@ -191,6 +192,8 @@ fn every_scenario_field_changes_the_preparation_key_or_provably_does_not_change_
     let base_state = prepared_state(&base, &scratch("prep-base"));
     let mut paths = Vec::new();
     leaves(&base_value, "", &mut paths);
+    // A flag left out of the JSON at its default (so that older keys hold) is still audited.
+    paths.push("biaxial.preparation_cohesion".into());
     paths.retain(|p| !NOT_IN_A_BIAXIAL_SCENARIO.iter().any(|(q, _)| q == p));
     let outcomes: Vec<(Option<&str>, Option<&str>)> = paths
         .par_iter()
@@ -273,6 +276,8 @@ fn every_scenario_field_changes_the_loading_key_or_provably_does_not_change_the_
     let (base_series, base_final) = loading_outputs(&base, &scratch("load-base"));
     let mut paths = Vec::new();
     leaves(&base_value, "", &mut paths);
+    // A flag left out of the JSON at its default (so that older keys hold) is still audited.
+    paths.push("biaxial.preparation_cohesion".into());
     paths.retain(|p| !NOT_IN_A_BIAXIAL_SCENARIO.iter().any(|(q, _)| q == p));
     let mut unchanged: Vec<&str> = paths
         .par_iter()

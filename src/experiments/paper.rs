@@ -11,16 +11,17 @@ use crate::experiments::sweep;
 use crate::measure::ensemble::{Fits, Group};
 use crate::measure::ensemble::{PointStats, Stat};
 
-/// The figure sweeps and the sensitivity study, by file stem in `scenarios/paper/`. The system
+/// The figure sweeps, the sensitivity study and the cohesion protocols, by file stem in `scenarios/paper/`. The system
 /// size's sensitivity (`sensitivity-size.toml`) is not among them: its 7800-disk preparations
 /// alone take longer than all of these (docs/biaxial-test.md); run it with `dem sweep`.
-pub const SWEEPS: [&str; 6] = [
+pub const SWEEPS: [&str; 7] = [
     "fig6-7-pressure-mu05",
     "fig5-mohr-cohesion",
     "fig3-cohesion-p100",
     "fig4-cohesion-p500",
     "fig8-friction-p200",
     "sensitivity",
+    "cohesion-protocols",
 ];
 
 /// Runs every figure sweep (all at once, all cores) into `out/<sweep>/` and returns the
@@ -35,17 +36,24 @@ pub fn run(
         .iter()
         .map(|s| sweep::load_with_seeds(&dir.join(format!("{s}.toml")), seeds))
         .collect::<anyhow::Result<_>>()?;
-    let fits: Vec<Fits> = sweeps
+    // 1. Every distinct run once: a run of one sweep that another sweep before it has too (the
+    //    same loading key and length: fig3's and fig4's runs are fig5's, the sensitivity's base
+    //    is fig6-7's) is a link to that run's folder.
+    let owned = link_shared_runs(&sweeps, out)?;
+    let cache = out.join("preparations");
+    sweeps
         .par_iter()
         .zip(SWEEPS.par_iter())
+        .zip(owned.par_iter())
+        .try_for_each(|((s, name), mine)| {
+            sweep::run_members(s, &out.join(name), Some(&cache), mine, false, stop).map(|_| ())
+        })?;
+    // 2. The fits, every run being done.
+    let fits: Vec<Fits> = sweeps
+        .iter()
+        .zip(SWEEPS.iter())
         .map(|(s, name)| {
-            let r = sweep::run(
-                s,
-                &out.join(name),
-                Some(&out.join("preparations")),
-                None,
-                stop,
-            )?;
+            let r = sweep::run(s, &out.join(name), Some(&cache), None, stop)?;
             r.fits
                 .ok_or_else(|| anyhow::anyhow!("sweep {name} did not finish"))
         })
@@ -53,6 +61,54 @@ pub fn run(
     let table = agreement(&fits);
     std::fs::write(out.join("agreement.md"), &table)?;
     Ok(table)
+}
+
+/// Per sweep, the runs it computes itself; the others, the same runs as an earlier one's (of
+/// an earlier sweep, or of the same sweep), become symbolic links `out/<sweep>/<name>` →
+/// `../<that sweep>/<its name>` (a folder already there is kept and, when not done, run).
+fn link_shared_runs(sweeps: &[sweep::Sweep], out: &Path) -> anyhow::Result<Vec<Vec<usize>>> {
+    use std::collections::HashMap;
+    let mut first: HashMap<(String, u64), (usize, usize)> = HashMap::new();
+    let mut owned = vec![Vec::new(); sweeps.len()];
+    for (i, sw) in sweeps.iter().enumerate() {
+        crate::io::output::create_out(&out.join(SWEEPS[i]))?;
+        for (k, sc) in sw.scenarios.iter().enumerate() {
+            let key = (crate::experiments::biaxial::loading_key(sc), sc.steps);
+            let here = out.join(SWEEPS[i]).join(&sw.spec.runs[k].name);
+            match first.get(&key) {
+                Some(&(j, l)) if here.symlink_metadata().is_err() => {
+                    let name = &sweeps[j].spec.runs[l].name;
+                    let target = if j == i {
+                        Path::new(name).to_path_buf()
+                    } else {
+                        Path::new("..").join(SWEEPS[j]).join(name)
+                    };
+                    link(&target, &here)?;
+                }
+                Some(_) if here.symlink_metadata().is_ok_and(|m| m.is_symlink()) => {}
+                _ => {
+                    first.entry(key).or_insert((i, k));
+                    owned[i].push(k);
+                }
+            }
+        }
+    }
+    Ok(owned)
+}
+
+#[cfg(unix)]
+fn link(target: &Path, at: &Path) -> anyhow::Result<()> {
+    std::os::unix::fs::symlink(target, at)
+        .map_err(|e| anyhow::anyhow!("cannot link {} to {}: {e}", at.display(), target.display()))
+}
+
+#[cfg(not(unix))]
+fn link(target: &Path, at: &Path) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "cannot link {} to {}: shared runs need symbolic links (Unix)",
+        at.display(),
+        target.display()
+    )
 }
 
 fn point<'a>(f: &'a Fits, name: &str) -> Option<&'a PointStats> {
@@ -206,6 +262,17 @@ pub fn agreement(fits: &[Fits]) -> String {
             base,
             &sens.sensitivity,
         ));
+    }
+    if let Some(f) = fits.get(6) {
+        let _ = writeln!(
+            t,
+            "\n## Cohesion: the flow function's intercept under three preparation protocols (μ = 0)\n"
+        );
+        let _ = writeln!(t, "| protocol, kc/k2 | φ | c (intercept) |");
+        let _ = writeln!(t, "|---|---|---|");
+        for g in &f.groups {
+            let _ = writeln!(t, "| {} | {} | {} |", g.label, angle(g), cohesion(g));
+        }
     }
     t
 }

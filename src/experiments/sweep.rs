@@ -405,6 +405,20 @@ pub fn run(
     shard: Option<(usize, usize)>,
     stop: &AtomicBool,
 ) -> anyhow::Result<Report> {
+    let members = shard_members(sweep.spec.runs.len(), shard);
+    run_members(sweep, out, cache, &members, true, stop)
+}
+
+/// Runs the pending ones of the runs `members` (indices into the sweep's runs) into
+/// `out/<name>/`, then, with `fit`, fits when all runs of the sweep are done.
+pub fn run_members(
+    sweep: &Sweep,
+    out: &Path,
+    cache: Option<&Path>,
+    members: &[usize],
+    fit_when_done: bool,
+    stop: &AtomicBool,
+) -> anyhow::Result<Report> {
     let cache = cache
         .map(Path::to_path_buf)
         .unwrap_or_else(|| out.join("preparations"));
@@ -413,7 +427,6 @@ pub fn run(
     crate::io::output::check_writable_dir(&cache, "the preparation cache")?;
     let names: Vec<&str> = sweep.spec.runs.iter().map(|r| r.name.as_str()).collect();
     let done = |k: usize| read_summary(&out.join(names[k])).is_ok();
-    let members = shard_members(names.len(), shard);
     let (pending, skipped): (Vec<usize>, Vec<usize>) = members.iter().partition(|&&k| !done(k));
     // Each pending run's folder is this call's until it ends (a shard or a second sweep that
     // reaches for it is refused); what an interrupted run left there is replaced.
@@ -470,7 +483,7 @@ pub fn run(
         .filter(|&k| !done(k))
         .map(|k| names[k].to_string())
         .collect();
-    let fits = if missing.is_empty() {
+    let fits = if missing.is_empty() && fit_when_done {
         Some(fit(sweep, out)?)
     } else {
         None

@@ -361,21 +361,28 @@ impl Ctx {
                 "the pre-load pressure in N/m",
             )?;
         }
-        let (speed, m) = (b.closing_speed(), b.preparation_mass());
-        // The stiffer of the two stages: the pre-load's, and the one at the run's pressure.
-        let damping = b.stage_damping(b.preload().max(b.pressure), particle_area);
-        let c = damping * dt / m;
-        if c >= 2.0 {
-            return Err(self.err(
-                "biaxial.preparation_speed",
-                format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", ratio(c)),
-                format!(
-                    "raise biaxial.{} to at least {} kg or preparation_speed to at least {} m/s",
-                    if b.preparation_wall_mass.is_some() { "preparation_wall_mass" } else { "wall_mass" },
-                    short(m * c / 1.9),
-                    short(speed * c / 1.9)
-                ),
-            ));
+        // Each stage: the pre-load's and, after a pre-load, the one at the run's pressure.
+        let m = b.preparation_mass();
+        let mut stages = vec![b.preload()];
+        if b.preload() != b.pressure {
+            stages.push(b.pressure);
+        }
+        for p in stages {
+            let speed = b.closing_speed_at(p);
+            let damping = b.stage_damping(p, particle_area);
+            let c = damping * dt / m;
+            if c >= 2.0 {
+                return Err(self.err(
+                    "biaxial.preparation_speed",
+                    format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (p = {p} N/m, speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", ratio(c)),
+                    format!(
+                        "raise biaxial.{} to at least {} kg or preparation_speed to at least {} m/s",
+                        if b.preparation_wall_mass.is_some() { "preparation_wall_mass" } else { "wall_mass" },
+                        short(m * c / 1.9),
+                        short(speed * c / 1.9)
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -190,8 +190,14 @@ impl BiaxialSpec {
     /// The closing speed of the preparation's last stage, m/s: `preparation_speed`, or by default
     /// 0.1 m/s × p/(100 N/m) within [0.02, 0.5].
     pub fn closing_speed(&self) -> f64 {
+        self.closing_speed_at(self.pressure)
+    }
+
+    /// The closing speed of a stage held at `pressure`: `preparation_speed`, or by default
+    /// 0.1 m/s × pressure/(100 N/m) within [0.02, 0.5].
+    pub fn closing_speed_at(&self, pressure: f64) -> f64 {
         self.preparation_speed
-            .unwrap_or((0.1 * self.pressure / 100.0).clamp(0.02, 0.5))
+            .unwrap_or((0.1 * pressure / 100.0).clamp(0.02, 0.5))
     }
 
     /// The mass of each moving wall during the preparation, kg: `preparation_wall_mass`, or
@@ -215,7 +221,7 @@ impl BiaxialSpec {
     /// The preparation's wall damping γ = p·L/speed of a stage held at `pressure`, kg/s.
     pub fn stage_damping(&self, pressure: f64, particle_area: f64) -> f64 {
         let side = (particle_area / 0.75).sqrt();
-        pressure * side / self.closing_speed()
+        pressure * side / self.closing_speed_at(pressure)
     }
 }
 
