@@ -101,3 +101,30 @@ fn the_summary_reads_peak_slopes_and_plateau_off_the_curves() {
     assert!((s.critical_deviator - 60.0).abs() < 1e-9 && s.critical_deviator_std < 1e-9);
     assert!((s.initial_modulus - 100.0 / 0.03).abs() < 1e-6);
 }
+
+#[test]
+fn a_packing_that_compacts_to_the_end_has_the_slope_of_its_last_four_percent() {
+    // ε_v = −0.1 e throughout: the least volume is the last row, and the dilatancy window is
+    // the last 4 % of compression, where the slope is −0.1 (one run of fig4 had its minimum at
+    // 14 % of 15 % and a slope of 2.4 from the three rows after it).
+    let rows: Vec<Row> = (0..=1500)
+        .map(|k| {
+            let e = k as f64 * 1e-4;
+            Row {
+                time: e,
+                strain_zz: -e,
+                strain_v: -0.1 * e,
+                sigma_xx_wall: 100.0,
+                sigma_zz_wall: 150.0,
+                ..Default::default()
+            }
+        })
+        .collect();
+    let s = summarize(&rows);
+    assert!((s.strain_at_min_volume - 0.15).abs() < 1e-9);
+    assert!(
+        (s.dilatancy_slope + 0.1).abs() < 1e-9,
+        "{}",
+        s.dilatancy_slope
+    );
+}

@@ -117,7 +117,8 @@ pub struct Summary {
 /// Window of the initial slopes (0.15 % compression): the tangent at the origin. The minimum
 /// of ε_v comes at ≈ 0.5 % with friction, so a wider window would mix in the turn to dilatancy.
 pub const INITIAL_WINDOW: f64 = 0.0015;
-/// Window of the dilatancy fit (4 % compression after the minimum of ε_v).
+/// Window of the dilatancy fit (4 % compression after the minimum of ε_v, or the last 4 % when
+/// the minimum comes later than 4 % before the end).
 pub const DILATANCY_WINDOW: f64 = 0.04;
 /// Strain window of the peak's moving average (1 % compression). After the peak the stresses
 /// oscillate with the box's own elastic mode: its period scales with the box size and hardly
@@ -212,9 +213,13 @@ pub fn summarize(rows: &[Row]) -> Summary {
         .min_by(|a, b| a.strain_v.total_cmp(&b.strain_v))
         .unwrap();
     s.strain_at_min_volume = e(min);
+    // A packing whose volume is least within the window's length of the end (one that compacts
+    // to the end, or turns late) is fitted over the last window: never over a few rows.
+    let e_end = rows.iter().map(e).fold(0.0, f64::max);
+    let start = e(min).min(e_end - DILATANCY_WINDOW).max(0.0);
     let dil: Vec<(f64, f64)> = rows
         .iter()
-        .filter(|r| e(r) >= e(min) && e(r) <= e(min) + DILATANCY_WINDOW)
+        .filter(|r| e(r) >= start && e(r) <= start + DILATANCY_WINDOW)
         .map(|r| (e(r), r.strain_v))
         .collect();
     if let Some((_, b)) = fit_line(&dil) {
