@@ -128,6 +128,10 @@ fn a_small_biaxial_test_runs_from_preparation_to_summary() {
         "dilatancy slope {}",
         summary.dilatancy_slope
     );
+    // Read again from its series.csv (as a sweep's fit does, so that a change in how curves are
+    // read reaches earlier runs), the summary is the one the run wrote.
+    let rows = dem::experiments::sweep::read_rows(&out.join("run/series.csv")).unwrap();
+    assert_eq!(dem::measure::analysis::refreshed(&summary, &rows), *summary);
     // The right wall holds the side pressure through the loading (within the dynamic error of a
     // fast, small test).
     let rows =

@@ -510,12 +510,49 @@ fn read_summary(dir: &Path) -> anyhow::Result<Summary> {
     })
 }
 
+/// A biaxial run's series.csv as the rows its summary is read from.
+pub fn read_rows(path: &Path) -> anyhow::Result<Vec<analysis::Row>> {
+    let c = crate::io::plots::read_columns(
+        path,
+        &[
+            "time",
+            "strain_zz",
+            "strain_xx",
+            "strain_v",
+            "sigma_xx_wall",
+            "sigma_zz_wall",
+            "sigma_xx",
+            "sigma_zz",
+            "sigma_xz",
+        ],
+    )?;
+    Ok((0..c[0].len())
+        .map(|k| analysis::Row {
+            time: c[0][k],
+            strain_zz: c[1][k],
+            strain_xx: c[2][k],
+            strain_v: c[3][k],
+            sigma_xx_wall: c[4][k],
+            sigma_zz_wall: c[5][k],
+            sigma_xx: c[6][k],
+            sigma_zz: c[7][k],
+            sigma_xz: c[8][k],
+        })
+        .collect())
+}
+
 /// Reads every run's summary and fits the (μ, kc) groups; writes `fits.json` and the plots.
 pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
     use crate::measure::ensemble::{fit_interval, PointStats};
     let mut runs = Vec::new();
     for r in &sweep.spec.runs {
-        runs.push((r.name.clone(), read_summary(&out.join(&r.name))?));
+        // The curves read again by today's definitions (the peak's window, the dilatancy's).
+        let dir = out.join(&r.name);
+        let rows = read_rows(&dir.join("series.csv"))?;
+        runs.push((
+            r.name.clone(),
+            analysis::refreshed(&read_summary(&dir)?, &rows),
+        ));
     }
     // The points, in file order, each with its realisations.
     let mut names: Vec<&str> = Vec::new();

@@ -228,6 +228,26 @@ pub fn summarize(rows: &[Row]) -> Summary {
     s
 }
 
+/// `stored` (a run's summary.json) with its strain-derived parts recomputed from the run's rows
+/// (its series.csv), the run's parameters and its preparation's numbers kept: a change in how
+/// the curves are read reaches the runs made before it.
+pub fn refreshed(stored: &Summary, rows: &[Row]) -> Summary {
+    if rows.is_empty() {
+        return stored.clone();
+    }
+    Summary {
+        pressure: stored.pressure,
+        mu: stored.mu,
+        kc: stored.kc,
+        kc_over_k2: stored.kc_over_k2,
+        area_fraction_prepared: stored.area_fraction_prepared,
+        area_fraction_bulk: stored.area_fraction_bulk,
+        inertial_number: stored.inertial_number,
+        side_wall_damping_bias: stored.side_wall_damping_bias,
+        ..summarize(rows)
+    }
+}
+
 /// A Mohr–Coulomb fit of peak states: the tangent to the Mohr circles with σ_max = σzz and
 /// σ_min = σxx at peak. In p–q form q = (σ1 − σ2)/2 = p sin φ + c cos φ (p = (σ1 + σ2)/2);
 /// a least-squares line through the (p, q) of the circles gives sin φ and c cos φ. The
