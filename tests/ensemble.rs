@@ -215,8 +215,27 @@ fn a_group_identical_to_the_reference_differs_from_it_by_nothing() {
     assert_eq!(d.friction_angle_deg, 0.0);
     assert_eq!(d.cohesion, 0.0);
     assert_eq!(d.dilatancy, 0.0);
+    // Paired by seed, every resample of the one is the resample of the other: no difference.
     let [lo, hi] = d.friction_angle_deg_95.unwrap();
-    assert!(lo < 0.0 && 0.0 < hi, "[{lo}, {hi}]");
+    assert!(lo.abs() < 1e-12 && hi.abs() < 1e-12, "[{lo}, {hi}]");
     // Without a reference of that name there is nothing to compare with.
     assert!(sensitivity("other", &groups, &[base.clone(), base]).is_empty());
+}
+
+#[test]
+fn a_change_that_shifts_every_seed_alike_is_resolved_far_below_the_scatter_between_seeds() {
+    // Each seed's circles scattered by ±3 % about the 28° tangent; the changed group's circles
+    // are the same seeds' on the 29° tangent with the same scatter. Paired by seed, Δφ = 1° is
+    // resolved (the interval excludes 0 and is less than half as wide as the group's own).
+    let base = tangent_points(28.0, 0.0, 3.0);
+    let changed = tangent_points(29.0, 0.0, 3.0);
+    let groups = [group_of("base", &base, 0.3), group_of("up", &changed, 0.3)];
+    let d = &sensitivity("base", &groups, &[base.clone(), changed.clone()])[0];
+    let [lo, hi] = d.friction_angle_deg_95.unwrap();
+    assert!(lo > 0.5 && hi < 1.5, "Δφ in [{lo}, {hi}]");
+    let [glo, ghi] = groups[0].interval.friction_angle_deg_95.unwrap();
+    assert!(
+        hi - lo < 0.5 * (ghi - glo),
+        "[{lo}, {hi}] against the group's [{glo}, {ghi}]"
+    );
 }

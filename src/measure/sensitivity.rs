@@ -2,12 +2,15 @@
 //! pressures, several seeds) against the reference group, as differences with 95 % intervals.
 //!
 //! - Δφ and Δc: the Mohr–Coulomb fit of the group minus the reference's, with the interval from
-//!   a bootstrap that resamples the realisations of every point of both groups independently
-//!   (the two groups' packings are different realisations, so their noise adds).
+//!   a bootstrap over seeds. The k-th realisations of both groups share the particle placement
+//!   (and, for a change the preparation does not read, the very packing), so the resample is
+//!   paired: it draws seeds, and each drawn seed brings its run of both groups; the packing's
+//!   noise common to both cancels. Groups with different realisation counts are resampled
+//!   independently.
 //! - Δ dilatancy: the mean over the pressures both groups have of (the group's mean slope − the
 //!   reference's), with the standard errors added in quadrature and Student's t on the pooled
-//!   degrees of freedom. Matching the pressures keeps the pressure dependence of the dilatancy
-//!   out of the noise.
+//!   degrees of freedom (unpaired, so conservative). Matching the pressures keeps the pressure
+//!   dependence of the dilatancy out of the noise.
 
 use crate::measure::analysis::mohr_coulomb;
 use crate::measure::ensemble::{percentile, t_975, Delta, Group, SplitMix, BOOTSTRAP_SAMPLES};
@@ -63,7 +66,7 @@ fn delta(
 }
 
 /// 95 % intervals of φ_b − φ_a (degrees) and c_b − c_a from resampling each point's
-/// realisations of both groups.
+/// realisations of both groups (paired by seed when the shapes match).
 #[allow(clippy::type_complexity)]
 fn bootstrap_difference(
     a: &[Vec<(f64, f64)>],
@@ -74,19 +77,32 @@ fn bootstrap_difference(
         return (None, None);
     }
     let mut rng = SplitMix(0xd1ff);
-    let mut draw = |x: &[Vec<(f64, f64)>], out: &mut Vec<(f64, f64)>| {
-        out.clear();
-        for p in x {
-            for _ in 0..p.len() {
-                out.push(p[rng.below(p.len())]);
-            }
-        }
-    };
+    // Paired when every point has as many realisations in both groups: the k-th realisations
+    // share the particle placement (and, unless the change is the preparation's, the packing),
+    // so a resample draws seeds, and both groups' runs of each seed enter it.
+    let paired = a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.len() == q.len());
     let (mut sa, mut sb) = (Vec::new(), Vec::new());
     let (mut phis, mut cs) = (Vec::new(), Vec::new());
     for _ in 0..BOOTSTRAP_SAMPLES {
-        draw(a, &mut sa);
-        draw(b, &mut sb);
+        sa.clear();
+        sb.clear();
+        if paired {
+            for (p, q) in a.iter().zip(b) {
+                for _ in 0..p.len() {
+                    let k = rng.below(p.len());
+                    sa.push(p[k]);
+                    sb.push(q[k]);
+                }
+            }
+        } else {
+            for (x, out) in [(a, &mut sa), (b, &mut sb)] {
+                for p in x {
+                    for _ in 0..p.len() {
+                        out.push(p[rng.below(p.len())]);
+                    }
+                }
+            }
+        }
         if let (Some(fa), Some(fb)) = (mohr_coulomb(&sa), mohr_coulomb(&sb)) {
             phis.push(fb.friction_angle_deg - fa.friction_angle_deg);
             cs.push(fb.cohesion - fa.cohesion);
