@@ -9,3 +9,4 @@ pub mod runner;
 pub mod study;
 pub mod sweep;
 pub mod sweep_figures;
+pub mod sweep_runs;

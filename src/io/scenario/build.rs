@@ -374,7 +374,7 @@ impl Ctx {
             if c >= 2.0 {
                 return Err(self.err(
                     "biaxial.preparation_speed",
-                    format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (p = {p} N/m, speed {speed} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", ratio(c)),
+                    format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (p = {} N/m, speed {} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", short(p), short(speed), ratio(c)),
                     format!(
                         "raise biaxial.{} to at least {} kg or preparation_speed to at least {} m/s",
                         if b.preparation_wall_mass.is_some() { "preparation_wall_mass" } else { "wall_mass" },
