@@ -431,6 +431,12 @@ fn a_packing_preloaded_at_500_and_brought_to_100_n_per_m_is_relaxed_at_100_and_d
         phi_pre > phi_own + 1e-3,
         "pre-loaded {phi_pre} against {phi_own}"
     );
+    // The pre-load's packing is cached as a preparation of its own (the p = 500 run's), which
+    // every run pre-loaded at 500 N/m starts from.
+    let cached = std::fs::read_dir(scratch_kept("common-preload").join("cache"))
+        .unwrap()
+        .count();
+    assert_eq!(cached, 2);
 }
 
 #[test]
