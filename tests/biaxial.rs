@@ -280,8 +280,8 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
         ("peak σzz − σxx against kc", "±"),
         ("peak σzz − σxx against μ", "±"),
         ("kt/k2=1", "["),
-        ("pre-load 500, kc/k2=0", "["),
-        ("cohesive prep, kc/k2=1", "["),
+        ("pre-load 500, kc/k2 = 0 ", "["),
+        ("cohesive prep, kc/k2 = 1 ", "["),
     ] {
         let line = table
             .lines()

@@ -271,7 +271,14 @@ pub fn agreement(fits: &[Fits]) -> String {
         let _ = writeln!(t, "| protocol, kc/k2 | φ | c (intercept) |");
         let _ = writeln!(t, "|---|---|---|");
         for g in &f.groups {
-            let _ = writeln!(t, "| {} | {} | {} |", g.label, angle(g), cohesion(g));
+            let _ = writeln!(
+                t,
+                "| {}, kc/k2 = {} | {} | {} |",
+                g.label,
+                g.kc_over_k2,
+                angle(g),
+                cohesion(g)
+            );
         }
     }
     t

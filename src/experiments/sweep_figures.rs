@@ -9,6 +9,7 @@ use plotters::prelude::*;
 use crate::io::plots::{
     axes, canvas, finish, line_chart, range, read_columns, Curves, StyledCurves,
 };
+use crate::measure::analysis::fit_line;
 use crate::measure::ensemble::Fits;
 
 /// Writes `stress_strain.png`, `volume_strain.png`, `mohr.png`, `peaks.png` (mean ± 95 % per
@@ -59,14 +60,17 @@ pub fn sweep_plots(out: &Path, fits: &Fits) -> anyhow::Result<()> {
         &volume,
     )?;
     mohr_plot(&out.join("mohr.png"), &title, fits)?;
-    let with_kc: Vec<_> = fits
-        .groups
-        .iter()
-        .map(|g| (g.kc_over_k2, g.fit.cohesion))
-        .collect();
-    let bars: Vec<Option<[f64; 2]>> = fits.groups.iter().map(|g| g.interval.cohesion_95).collect();
-    if with_kc.len() >= 2 && with_kc.iter().any(|g| g.0 > 0.0) {
-        cohesion_plot(&out.join("cohesion.png"), &title, &with_kc, &bars)?;
+    let mut series: Vec<CohesionSeries> = Vec::new();
+    for g in &fits.groups {
+        let point = (g.kc_over_k2, g.fit.cohesion, g.interval.cohesion_95);
+        match series.iter_mut().find(|s| s.0 == g.label) {
+            Some(s) => s.1.push(point),
+            None => series.push((g.label.clone(), vec![point])),
+        }
+    }
+    series.retain(|s| s.1.len() >= 2 && s.1.iter().any(|p| p.0 > 0.0));
+    if !series.is_empty() {
+        cohesion_plot(&out.join("cohesion.png"), &title, &series)?;
     }
     if !fits.points.is_empty() {
         peaks_plot(&out.join("peaks.png"), &title, fits)?;
@@ -243,29 +247,19 @@ fn mohr_plot(path: &Path, title: &str, fits: &Fits) -> anyhow::Result<()> {
     finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
 
-/// Macroscopic cohesion against x = kc/k2, with the contact-level line A·x/(1 + x) (the
-/// maximum attraction at fixed pre-load for k1 = k2/2, docs/contact-model.md §4.3), A fitted by
-/// least squares.
-fn cohesion_plot(
-    path: &Path,
-    title: &str,
-    points: &[(f64, f64)],
-    bars: &[Option<[f64; 2]>],
-) -> anyhow::Result<()> {
+/// Macroscopic cohesion against kc/k2 with its bootstrap intervals, one series per group label
+/// (a protocol of the cohesion study; one series for an unlabelled sweep), each with the
+/// least-squares c = c0 + A·x/(1 + x), x = kc/k2: Luding's f_min ∝ x/(1 + x) at a given δmax.
+fn cohesion_plot(path: &Path, title: &str, series: &[CohesionSeries]) -> anyhow::Result<()> {
     let shape = |x: f64| x / (1.0 + x);
-    let a = points.iter().map(|p| p.1 * shape(p.0)).sum::<f64>()
-        / points
-            .iter()
-            .map(|p| shape(p.0).powi(2))
-            .sum::<f64>()
-            .max(1e-300);
     let root = canvas(path)?;
-    let xmax = points.iter().map(|p| p.0).fold(0.0, f64::max) * 1.1 + 1e-9;
+    let all = || series.iter().flat_map(|s| s.1.iter());
+    let xmax = all().map(|p| p.0).fold(0.0, f64::max) * 1.1 + 1e-9;
     let yr = range(
-        (points.iter().map(|p| p.1))
-            .chain(bars.iter().flatten().flatten().copied())
-            .chain([0.0, a * shape(xmax)]),
-        0.1,
+        all()
+            .flat_map(|p| [p.1, p.2.map_or(p.1, |b| b[0]), p.2.map_or(p.1, |b| b[1])])
+            .chain([0.0]),
+        0.15,
     );
     let mut chart = axes(
         &root,
@@ -273,27 +267,45 @@ fn cohesion_plot(
         0.0..xmax,
         yr,
         "kc / k2",
-        "cohesion c (N/m)",
+        "cohesion c (N/m), 95 % bootstrap intervals",
     )?;
-    chart.draw_series(points.iter().zip(bars).filter_map(|(&(x, y), b)| {
-        b.map(|[lo, hi]| ErrorBar::new_vertical(x, lo, y, hi, BLUE.filled(), 8))
-    }))?;
-    chart
-        .draw_series(points.iter().map(|&p| Circle::new(p, 6, BLUE.filled())))?
-        .label("from the flow functions (95 % bootstrap intervals)")
-        .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
-    chart
-        .draw_series(LineSeries::new(
-            (0..=100).map(|k| {
-                let x = xmax * k as f64 / 100.0;
-                (x, a * shape(x))
-            }),
-            RED.stroke_width(2),
-        ))?
-        .label(format!("contact level: {a:.3}·x/(1+x)"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    for (i, (label, pts)) in series.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart.draw_series(pts.iter().filter_map(|&(x, y, b)| {
+            b.map(|[lo, hi]| ErrorBar::new_vertical(x, lo, y, hi, color.filled(), 8))
+        }))?;
+        let name = if label.is_empty() {
+            "from the flow functions"
+        } else {
+            label
+        };
+        let fit = fit_line(&pts.iter().map(|p| (shape(p.0), p.1)).collect::<Vec<_>>());
+        let legend = match fit {
+            Some((c0, a)) => format!("{name}: c = {c0:.1} + {a:.1}·x/(1+x)"),
+            None => name.to_string(),
+        };
+        chart
+            .draw_series(
+                pts.iter()
+                    .map(|&(x, y, _)| Circle::new((x, y), 6, color.filled())),
+            )?
+            .label(legend)
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+        if let Some((c0, a)) = fit {
+            chart.draw_series(LineSeries::new(
+                (0..=100).map(|k| {
+                    let x = xmax * k as f64 / 100.0;
+                    (x, c0 + a * shape(x))
+                }),
+                color.stroke_width(2),
+            ))?;
+        }
+    }
     finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
+
+/// A series of the cohesion figure: its label and points (kc/k2, c, 95 % interval).
+type CohesionSeries = (String, Vec<(f64, f64, Option<[f64; 2]>)>);
 
 /// A tornado chart of a sensitivity study: per change (rows, by |Δφ|), Δφ, Δ dilatancy and Δc
 /// against the reference as bars with their 95 % intervals, one panel each.

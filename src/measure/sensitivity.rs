@@ -27,7 +27,14 @@ pub fn sensitivity(
     };
     (0..groups.len())
         .filter(|&g| g != r)
-        .map(|g| delta(&groups[r], &circles[r], &groups[g], &circles[g]))
+        .map(|g| {
+            let mut d = delta(&groups[r], &circles[r], &groups[g], &circles[g]);
+            // A label several groups share (one per kc) names the group with its kc/k2.
+            if groups.iter().filter(|h| h.label == groups[g].label).count() > 1 {
+                d.label = format!("{}, kc/k2 = {}", d.label, groups[g].kc_over_k2);
+            }
+            d
+        })
         .collect()
 }
 
