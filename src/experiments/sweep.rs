@@ -406,6 +406,12 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
         }
     }
     labels.sort_by_key(|l| l.is_empty());
+    let k2 = (sweep.scenarios.first())
+        .map(|s| match s.law.normal {
+            NormalModel::Luding(l) => l.k2,
+            NormalModel::Linear(l) => l.k,
+        })
+        .unwrap_or(1.0);
     for label in labels {
         let member = |k: usize| sweep.groups[k] == label;
         let mut keys: Vec<(f64, f64)> = (runs.iter().enumerate())
@@ -435,15 +441,6 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
             let Some(fit) = analysis::mohr_coulomb(&circles) else {
                 continue;
             };
-            let k2 = sweep
-                .scenarios
-                .iter()
-                .map(|s| match s.law.normal {
-                    NormalModel::Luding(l) => l.k2,
-                    NormalModel::Linear(l) => l.k,
-                })
-                .next()
-                .unwrap_or(1.0);
             let mine: Vec<&PointStats> = (points.iter())
                 .filter(|p| (0..runs.len()).any(|k| of(k) && sweep.points[k] == p.name))
                 .collect();

@@ -107,7 +107,9 @@ pub(crate) fn overridden(
     set: &toml::Table,
 ) -> Result<ScenarioSpec, (String, String)> {
     let mut t = base.clone();
-    for (key, v) in flat_set(set) {
+    let flat = flat_set(set);
+    let keys: Vec<String> = flat.iter().map(|(k, _)| k.clone()).collect();
+    for (key, v) in flat {
         if let Some((own, _)) = RUN_KEYS.iter().find(|(_, f)| *f == key) {
             return Err((key, format!("set it with the run's key `{own}`")));
         }
@@ -125,7 +127,6 @@ pub(crate) fn overridden(
         }
         at.insert(leaf.to_owned(), v);
     }
-    let keys: Vec<String> = flat_set(set).into_iter().map(|(k, _)| k).collect();
     toml::Value::Table(t)
         .try_into::<ScenarioSpec>()
         .map_err(|e| (keys.join(", "), short_numbers(e.message())))

@@ -143,6 +143,7 @@ pub fn prepared_watched(
     let b = spec(s);
     // (The walls' explicit damping, γ Δt/m_w < 2, is checked with the scenario.)
     let inputs = preparation_inputs(s);
+    let stress_tolerance = inputs.compression.stress_tolerance;
     let blew_up = |w: &World, watch: &mut dyn Monitor, d: crate::engine::diagnostics::Diagnosis| {
         watch.event(w, Level::Error, &format!("the preparation blew up: {d}"));
         // The diagnosis stays in the error, so that `dem` exits with 3 for it as for a loading's.
@@ -198,7 +199,6 @@ pub fn prepared_watched(
             (w, relaxed)
         }
     };
-    let c = preparation_inputs(s).compression;
     if relaxed.interrupted {
         watch.event(&w, Level::Warning, "preparation: interrupted (Ctrl-C)");
         return Err(crate::engine::diagnostics::Interrupted.into());
@@ -219,7 +219,7 @@ pub fn prepared_watched(
         relaxed.kinetic_ratio,
         b.relaxed_kinetic_ratio,
         100.0 * relaxed.stress_error,
-        100.0 * c.stress_tolerance
+        100.0 * stress_tolerance
     );
     crate::io::output::check_writable_dir(cache, "--prep-cache")?;
     restart::save(&w, &path)?;
