@@ -20,6 +20,7 @@ mod keys;
 mod lanes;
 mod locality;
 mod luding_law;
+mod mohr;
 mod neighbour_search;
 #[cfg(feature = "recording")]
 mod recording;

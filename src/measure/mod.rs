@@ -8,4 +8,5 @@ pub mod bands;
 pub mod box_state;
 pub mod ensemble;
 pub mod fields;
+pub mod mohr;
 pub mod sensitivity;
