@@ -315,19 +315,31 @@ fn a_resume_refuses_a_restart_that_its_series_does_not_belong_with() {
         shorter
     );
     // A new run into the folder starts from a clean set: the old restart is gone, so a resume
-    // after that run is killed has nothing stale to take.
+    // after that run is killed has nothing stale to take. It is killed as soon as the old
+    // restart is gone (the claim of the folder removes it), while the run prepares its packing
+    // afresh (a new cache: about a second), before it can write a restart of its own. (A kill
+    // after a fixed 300 ms had let a fast machine write one, which the resume then rightly took.)
+    assert!(restart.exists());
+    let fresh_prep = dir.join("prep-fresh");
     let mut second = dem()
         .arg("run")
         .arg(&whole)
         .arg("--out")
         .arg(&out)
-        .args(prep_arg)
+        .args(["--prep-cache", fresh_prep.to_str().unwrap()])
         .arg("--overwrite")
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    let t0 = Instant::now();
+    while restart.exists() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(1));
+    }
     second.kill().unwrap();
+    assert!(
+        !restart.exists(),
+        "the new run removed the old restart before anything else"
+    );
     second.wait().unwrap();
     let resumed = run_in(
         &whole,
