@@ -1,5 +1,5 @@
 //! The Mohr plane of the recordings: circles of a stress state, the friction it mobilises,
-//! a yield line's margin, the paper's lines and a sweep's fit.
+//! a yield line's margin, the paper's lines and a sweep's fit; the axes' round ticks.
 
 use dem::measure::analysis::mohr_coulomb;
 use dem::measure::box_state::Tensor2;
@@ -149,4 +149,43 @@ fn the_papers_lines_are_its_flow_function_slopes() {
         paper_line(0.3).is_none(),
         "the paper has no line for μ = 0.3"
     );
+}
+
+#[cfg(feature = "recording")]
+#[test]
+fn axis_ticks_are_round_steps_that_cover_the_range() {
+    use dem::watch::record::figure::{nice_step, range_of, round_up, tick_label, ticks};
+    assert_eq!(
+        ticks(0.0, 15.0, 6),
+        vec![0.0, 2.5, 5.0, 7.5, 10.0, 12.5, 15.0]
+    );
+    assert_eq!(ticks(0.0, 400.0, 5), vec![0.0, 100.0, 200.0, 300.0, 400.0]);
+    assert_eq!(ticks(-1.5, 1.0, 5), vec![-1.5, -1.0, -0.5, 0.0, 0.5, 1.0]);
+    for span in [0.013, 0.7, 3.0, 17.0, 240.0, 9e4] {
+        let s = nice_step(span, 5);
+        let m = s / 10f64.powf(s.log10().floor());
+        assert!(
+            [1.0, 2.0, 2.5, 5.0].iter().any(|r| (m - r).abs() < 1e-9),
+            "{span}: step {s}"
+        );
+        assert!(span / s <= 5.0 + 1e-9 && span / s > 1.0, "{span}: {s}");
+    }
+    assert_eq!(tick_label(2.5, 2.5), "2.5");
+    assert_eq!(tick_label(0.25, 0.25), "0.25");
+    assert_eq!(tick_label(200.0, 100.0), "200");
+    assert_eq!(tick_label(-0.5, 0.5), "−0.5");
+    assert_eq!(tick_label(-1e-17, 0.5), "0.0");
+    for (x, r) in [
+        (0.9, 1.0),
+        (1.2, 1.5),
+        (2.1, 2.5),
+        (7.0, 8.0),
+        (212.0, 250.0),
+        (0.031, 0.04),
+    ] {
+        assert!((round_up(x) - r).abs() < 1e-12, "{x}: {}", round_up(x));
+    }
+    assert_eq!(range_of([120.0, 212.0, 101.0], &[]), (0.0, 250.0));
+    assert_eq!(range_of([-0.7, 1.2], &[]), (-0.8, 1.5));
+    assert_eq!(range_of([f64::NAN], &[]), (0.0, 1.0));
 }

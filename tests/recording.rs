@@ -258,10 +258,62 @@ fn a_biaxial_recording_shows_preparation_loading_and_the_curves_against_strain()
         temporal(&r, "plots/strain/axial", "Scalars:scalars"),
         loading
     );
-    for curve in ["curves/stress/curve", "curves/volume/curve"] {
-        let c = r.component(curve, "LineStrips2D:strips").unwrap();
-        assert_eq!(c.temporal, loading, "{curve}");
+    // The paper's figures with their axes: one batch per loading frame, each on the strain
+    // timeline, whose compression only grows (to 10 %, 1000 in units of 10⁻⁴).
+    for entity in [
+        "figures/stress/sigma_zz",
+        "figures/stress/sigma_xx",
+        "figures/stress/deviator",
+        "figures/stress/axes",
+        "figures/volume/volumetric",
+        "figures/mohr/circles",
+        "figures/mohr/lines",
+    ] {
+        let c = r
+            .component(entity, "LineStrips2D:strips")
+            .unwrap_or_else(|| panic!("{entity} is recorded"));
+        assert_eq!(c.temporal, loading, "{entity}");
+        let on = &c.times["compression_1e-4"];
+        assert_eq!(on.len(), loading, "{entity} is on the strain timeline");
+        assert!(on.windows(2).all(|w| w[0] <= w[1]), "{entity}: {on:?}");
+        assert!(
+            (990..=1010).contains(on.last().unwrap()),
+            "{entity}: {on:?}"
+        );
     }
+    assert_eq!(
+        r.component("figures/stress/ticks", "Boxes2D:labels")
+            .unwrap()
+            .temporal,
+        loading,
+        "tick labels on every frame"
+    );
+    // The Mohr plane: walls and contacts now, and the peak once found; the mobilised line and
+    // the paper's line for μ = 0.5 (no fit was given).
+    let circles = r
+        .component("figures/mohr/circles", "LineStrips2D:strips")
+        .unwrap();
+    assert_eq!((circles.min_instances, circles.max_instances), (2, 3));
+    let lines = r
+        .component("figures/mohr/lines", "LineStrips2D:strips")
+        .unwrap();
+    assert_eq!(lines.max_instances, 2);
+    // The peak is marked once the compression is a window (1 %) past it, not on the first
+    // frame: the peak of a loading to 10 % comes within it.
+    let peak = r
+        .component("figures/stress/peak", "Boxes2D:labels")
+        .unwrap();
+    assert_eq!((peak.min_instances, peak.max_instances), (0, 1), "{peak:?}");
+    let found = peak.by_step.values().filter(|&&n| n == 1).count();
+    assert!(
+        found > 0 && found < loading,
+        "peak marked on {found} of {loading} frames"
+    );
+    // The packing is drawn with z up: Rerun's 2D views point y down.
+    assert_eq!(
+        r.component("world", "Transform3D:scale").map(|c| c.static_),
+        Some(1)
+    );
     // The loading's frames are on the strain timeline too. The band layer draws in the
     // preparation (over 10 frames) and, in the loading, from the first frame a window of
     // compression (2 %) after its start.
@@ -300,6 +352,70 @@ fn a_biaxial_recording_shows_preparation_loading_and_the_curves_against_strain()
     ] {
         assert!(log.contains(needle), "the log says `{needle}`:\n{log}");
     }
+}
+
+/// A sweep's fits with one group, μ = 0.5 and kc = 0, as `dem sweep` writes them.
+const FITS: &str = r#"{"title": "a sweep", "runs": [], "groups": [{"mu": 0.5, "kc": 0.0,
+ "kc_over_k2": 0.0, "fit": {"friction_angle_deg": 28.7, "slope_tan_phi": 0.5476,
+ "sin_phi": 0.4802, "cohesion": 2.0, "circles": [[100.0, 250.0], [200.0, 500.0]]}}]}"#;
+
+#[test]
+fn a_sweeps_fit_is_drawn_in_the_mohr_plane_and_a_file_that_is_no_fit_is_refused() {
+    let dir = scratch("fit");
+    let fits = dir.join("fits.json");
+    std::fs::write(&fits, FITS).unwrap();
+    let rrd = dir.join("fit.rrd");
+    let run = |fit: &Path, out: &str| {
+        dem()
+            .args(["run", "tests/data/small-biaxial-fast.toml", "--out"])
+            .arg(dir.join(out))
+            .arg("--prep-cache")
+            .arg(dir.join("prep"))
+            .arg("--save")
+            .arg(&rrd)
+            .args(["--record-every", "10000", "--fit"])
+            .arg(fit)
+            .output()
+            .unwrap()
+    };
+    // The sweep's folder stands for its fits.json.
+    let out = run(&dir, "out");
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    let r = read_rrd(&rrd).unwrap();
+    let log = r.log.join("\n");
+    assert!(
+        log.contains("Mohr plane: fit (a sweep; μ = 0.5") && log.contains("φ = 28.7°"),
+        "{log}"
+    );
+    // Mobilised, the paper's and the fit's lines.
+    let lines = r
+        .component("figures/mohr/lines", "LineStrips2D:strips")
+        .unwrap();
+    assert_eq!(lines.max_instances, 3);
+
+    let missing = run(&dir.join("nothing.json"), "out2");
+    let err = stderr(&missing);
+    assert_eq!(missing.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("nothing.json") && err.contains("fix:"),
+        "{err}"
+    );
+    let scenario = dir.join("not-fits.json");
+    std::fs::write(&scenario, r#"{"title": 3}"#).unwrap();
+    let wrong = run(&scenario, "out3");
+    let err = stderr(&wrong);
+    assert_eq!(wrong.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("not a sweep's fits.json") && err.contains("fix:"),
+        "{err}"
+    );
+    let empty = dir.join("empty.json");
+    std::fs::write(&empty, r#"{"title": "", "runs": [], "groups": []}"#).unwrap();
+    let none = run(&empty, "out4");
+    let err = stderr(&none);
+    assert_eq!(none.status.code(), Some(2), "{err}");
+    assert!(err.contains("no fitted group"), "{err}");
 }
 
 #[test]
@@ -495,7 +611,9 @@ fn a_viewer_that_never_answers_ends_the_run_after_a_bounded_wait() {
 #[test]
 fn a_recording_corrupted_in_the_middle_is_read_up_to_the_damage_without_a_panic() {
     let dir = scratch("corrupt");
-    let path = box_scenario(&dir, "1e-3");
+    // 4 ms of frames: a 1 ms recording's messages had all ended before the middle of the file
+    // (the rest was the stream's end), so a cut there lost nothing.
+    let path = box_scenario(&dir, "4e-3");
     let rrd = dir.join("r.rrd");
     let o = run_in(&dir, &path, &["--save".as_ref(), rrd.as_os_str()]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -515,9 +633,10 @@ fn a_recording_corrupted_in_the_middle_is_read_up_to_the_damage_without_a_panic(
         let r = r.unwrap();
         assert!(
             r.messages < whole.messages,
-            "read up to the damage: {} of {}",
+            "read up to the damage: {} of {} (cut {cut} of {n}, truncated {})",
             r.messages,
-            whole.messages
+            whole.messages,
+            r.truncated
         );
     }
     let r = std::panic::catch_unwind(|| read_rrd(&corrupt))

@@ -70,6 +70,9 @@ pub enum Command {
         /// Seconds after opening for --screenshot (0 to 3600).
         #[arg(long, default_value_t = 20.0, value_parser = seconds_to_wait)]
         screenshot_after: f64,
+        /// A sweep's fits (its `fits.json`, or its output folder) for the Mohr plane.
+        #[arg(long, value_name = "FITS")]
+        fit: Option<PathBuf>,
     },
     /// Run a sweep of biaxial tests (all cores, one folder per run), then fit Mohr circles,
     /// friction angle and cohesion (`fits.json`, PNG figures).
@@ -204,6 +207,10 @@ pub struct RecordArgs {
     /// The field the disks are coloured by (overrides `[recording] colour`).
     #[arg(long, value_enum)]
     pub colour: Option<crate::io::scenario::ColourField>,
+    /// A sweep's fits (its `fits.json`, or its output folder): the Mohr plane draws the flow
+    /// function fitted for the scenario's μ and kc beside the paper's line.
+    #[arg(long, value_name = "FITS")]
+    pub fit: Option<PathBuf>,
 }
 
 impl RecordArgs {
@@ -218,6 +225,7 @@ impl RecordArgs {
             ("--record-every", self.record_every.is_some()),
             ("--record-dt", self.record_dt.is_some()),
             ("--colour", self.colour.is_some()),
+            ("--fit", self.fit.is_some()),
         ];
         let first = given.iter().find(|(_, set)| *set).map(|(flag, _)| *flag);
         first.filter(|_| !self.wanted())
@@ -237,6 +245,7 @@ pub(crate) fn default_command() -> Command {
             threads: None,
             screenshot: None,
             screenshot_after: 20.0,
+            fit: None,
         };
     }
     let rrd = PathBuf::from(DEFAULT_RECORDING);

@@ -167,6 +167,7 @@ fn bench_recording(
                 strain_radius: 3.0,
             },
             queue: crate::io::scenario::RecordingSpec::default().queue,
+            fit: None,
         };
         let mut rec = Recorder::start_named(&options, "bench", "`dem bench` scene", &world)?;
         let t = bench::time_steps_repeated(&mut world, steps, repeat, &mut rec, stop);

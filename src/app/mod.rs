@@ -88,12 +88,14 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             threads,
             screenshot,
             screenshot_after,
+            fit,
         } => view::view(
             &target,
             save,
             prep_cache,
             threads,
             screenshot.map(|p| (p, screenshot_after)),
+            fit,
         ),
         Command::Sweep {
             sweep,

@@ -96,10 +96,55 @@ pub fn start(args: &RecordArgs, s: &Scenario) -> anyhow::Result<Maybe> {
         if let Some(c) = args.colour {
             options.display.colour = c;
         }
+        if let Some(f) = &args.fit {
+            options.fit = Some(read_fit(f, s)?);
+        }
         let world = s.world();
         Ok(Maybe {
             inner: Some(Recorder::start(&options, s, &world)?),
             unwatched: Unwatched,
         })
     }
+}
+
+/// The flow function of a sweep's `fits.json` (or of the sweep's output folder) for the
+/// scenario's μ and kc: bad input, naming the file and the fix, when it is not one.
+#[cfg(feature = "recording")]
+pub(crate) fn read_fit(
+    path: &std::path::Path,
+    s: &Scenario,
+) -> anyhow::Result<crate::watch::record::YieldLine> {
+    use crate::io::error::BadInput;
+    use crate::measure::ensemble::Fits;
+    let file = if path.is_dir() {
+        path.join("fits.json")
+    } else {
+        path.to_owned()
+    };
+    let fix = "give --fit the fits.json a sweep wrote (`dem sweep SWEEP.toml --out DIR` writes DIR/fits.json), or DIR itself";
+    let text = std::fs::read_to_string(&file).map_err(|e| {
+        BadInput(format!(
+            "--fit {}: cannot read it: {e}\n  fix: {fix}",
+            file.display()
+        ))
+    })?;
+    let fits: Fits = serde_json::from_str(&text).map_err(|e| {
+        BadInput(format!(
+            "--fit {}: not a sweep's fits.json ({e})\n  fix: {fix}",
+            file.display()
+        ))
+    })?;
+    let law = s.world().law;
+    let mu = law.friction.map_or(0.0, |f| f.mu_s);
+    let kc = match law.normal {
+        crate::model::contact::NormalModel::Luding(l) => l.kc,
+        crate::model::contact::NormalModel::Linear(_) => 0.0,
+    };
+    crate::measure::mohr::fitted_line(&fits, mu, kc).ok_or_else(|| {
+        BadInput(format!(
+            "--fit {}: the sweep has no fitted group (a group needs two pressures of one μ and kc)\n  fix: {fix}",
+            file.display()
+        ))
+        .into()
+    })
 }

@@ -14,10 +14,11 @@ pub(crate) fn view(
     prep_cache: Option<PathBuf>,
     threads: Option<usize>,
     screenshot: Option<(PathBuf, f64)>,
+    fit: Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
     #[cfg(not(feature = "viewer"))]
     {
-        let _ = (target, save, prep_cache, threads, screenshot);
+        let _ = (target, save, prep_cache, threads, screenshot, fit);
         anyhow::bail!("this `dem` was built without the viewer: rebuild with default features (`cargo build --release`), or record with `dem run SCENARIO --save FILE.rrd` and open it in `rerun`")
     }
     #[cfg(feature = "viewer")]
@@ -34,8 +35,8 @@ pub(crate) fn view(
         }
         let source = if is_rrd {
             ui::check_recording(target).map_err(|e| BadInput(format!("{e:#}")))?;
-            if save.is_some() || prep_cache.is_some() {
-                refuse!("--save and --prep-cache apply to scenarios, not to a recording\n  fix: drop them: a recording is replayed as it was saved");
+            if save.is_some() || prep_cache.is_some() || fit.is_some() {
+                refuse!("--save, --prep-cache and --fit apply to scenarios, not to a recording\n  fix: drop them: a recording is replayed as it was saved (record with `dem run … --fit FITS --save FILE.rrd` to keep a fit in it)");
             }
             Source::Recording(target.to_owned())
         } else {
@@ -46,10 +47,15 @@ pub(crate) fn view(
             if let Some(p) = &save {
                 crate::io::output::check_writable_file(p, "--save")?;
             }
+            let fit = match &fit {
+                Some(path) => Some(super::recorder::read_fit(path, &scenario)?),
+                None => None,
+            };
             Source::Scenario {
                 scenario: Box::new(scenario),
                 cache: prep_cache.unwrap_or_else(|| PathBuf::from("out/preparations")),
                 save,
+                fit,
             }
         };
         if let Some(t) = threads {

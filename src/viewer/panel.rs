@@ -215,6 +215,22 @@ fn status_grid(ui: &mut egui::Ui, s: &Status) {
             row("ε_v", format!("{:+.4}", s.strain_v));
             row("σxx (wall)", format!("{:.2} N/m", s.sigma_xx));
             row("σzz (wall)", format!("{:.2} N/m", s.sigma_zz));
+            // The Mohr plane's numbers: the friction the walls' circle mobilises, and how much
+            // more shear it can take before it reaches the paper's line for this μ.
+            use crate::measure::mohr::{paper_line, MohrCircle};
+            let circle = MohrCircle::of_principal(s.sigma_zz, s.sigma_xx);
+            row(
+                "φ mobilised",
+                circle
+                    .mobilised_angle_deg()
+                    .map_or("–".to_owned(), |a| format!("{a:.1}° (walls, c = 0)")),
+            );
+            if let Some(line) = paper_line(s.mu_s) {
+                row(
+                    "to paper's line",
+                    format!("{:+.1} N/m of shear", circle.margin_to(&line)),
+                );
+            }
             let b = &s.band;
             let or_dash = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("–".to_owned(), f);
             row(

@@ -30,6 +30,8 @@ pub enum Source {
         cache: PathBuf,
         /// Also record to this .rrd file.
         save: Option<PathBuf>,
+        /// A sweep's flow function for the Mohr plane.
+        fit: Option<crate::watch::record::YieldLine>,
     },
     /// A saved recording, for review (no simulation).
     Recording(PathBuf),
@@ -68,6 +70,7 @@ pub fn view(
             scenario,
             cache,
             save,
+            fit,
         } => {
             let (tx, rx) = re_log_channel::log_channel(re_log_channel::LogSource::Sdk);
             let title = format!("dem — {}", scenario.path.display());
@@ -75,7 +78,8 @@ pub fn view(
             if let Some(p) = &save {
                 sinks.push(Sink::Save(p.clone()));
             }
-            let options = Options::from_scenario(&scenario, sinks);
+            let mut options = Options::from_scenario(&scenario, sinks);
+            options.fit = fit;
             let display = options.display;
             let cadence = options.cadence;
             let recorder = Recorder::start(&options, &scenario, &scenario.world())?;

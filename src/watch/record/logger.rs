@@ -1,6 +1,7 @@
 //! The logger thread: snapshots in, Rerun data out.
 //!
 //! Entities (SI units, stresses N/m compression positive):
+//! * `world` — a static flip of z: Rerun's 2D views point y down, the box's z points up.
 //! * `world/particles` — one Points2D batch: radii logged once (static), positions and
 //!   colours every frame.
 //! * `world/contacts/compressive`, `world/contacts/tensile` — line strips between touching
@@ -8,8 +9,8 @@
 //! * `world/walls` — the walls; `world/walls/forces` — the force of the disks on each wall.
 //! * `plots/…` — scalar series against `step` and `sim_time`, and in a loading also against
 //!   `compression_1e-4` (−ε_zz in units of 10⁻⁴).
-//! * `curves/stress`, `curves/volume` — the loading's (σzz − σxx)/p and ε_v against the axial
-//!   strain −ε_zz, in percent (drawn against strain, not time).
+//! * `figures/stress`, `figures/volume`, `figures/mohr` — the paper's figures with axes: the
+//!   stresses and ε_v against the compression −ε_zz, and the Mohr plane ([`super::curves`]).
 //! * `world/bands`, `plots/bands/…` — the shear bands of the last increment ([`super::bands`]).
 //! * `scenario` — the scenario file; `log` — events.
 
@@ -18,11 +19,12 @@ use std::sync::mpsc::Receiver;
 use glam::DVec2;
 use rerun::{
     Arrows2D, Color, LineStrip2D, LineStrips2D, Points2D, RecordingStream, Scalars, TextDocument,
-    TextLog,
+    TextLog, Transform3D,
 };
 
 use super::{colour, mean_diameter, Display, Message, Snapshot};
 use crate::measure::fields::{self, BoxFrame, Neighbourhoods};
+use crate::measure::mohr::YieldLine;
 
 use crate::engine::world::World;
 use crate::io::scenario::ColourField;
@@ -42,8 +44,6 @@ struct PhaseReference {
     frame: Option<BoxFrame>,
     /// Built when the strain field is first shown.
     hoods: Option<(f64, Neighbourhoods)>,
-    /// (σxx + σzz)/2 at the start: the stress scale of the curves.
-    pressure: f64,
 }
 
 pub(crate) struct Logger {
@@ -51,8 +51,9 @@ pub(crate) struct Logger {
     display: Display,
     diameter: f64,
     reference: Option<PhaseReference>,
-    stress_curve: Vec<[f32; 2]>,
-    volume_curve: Vec<[f32; 2]>,
+    curves: super::curves::Curves,
+    /// A sweep's flow function, drawn in the Mohr plane.
+    fit: Option<YieldLine>,
     force_scale: f64,
     bands: super::bands::BandLayer,
     /// The recording streams to a viewer (`--connect`, `--spawn`): its last flush waits at
@@ -80,6 +81,7 @@ impl Logger {
         document: &str,
         world: &World,
         display: Display,
+        fit: Option<YieldLine>,
         live: bool,
     ) -> anyhow::Result<Self> {
         let radius = world.particles.by_id(&world.particles.radius);
@@ -87,6 +89,9 @@ impl Logger {
             "scenario",
             &TextDocument::new(document).with_media_type(rerun::MediaType::markdown()),
         )?;
+        // The box's z up on screen: Rerun's 2D views point y down. The packing view's origin is
+        // the root, so that this transform of `world` applies to everything under it.
+        rec.log_static("world", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
         rec.log_static(
             "world/particles",
             &Points2D::update_fields().with_radii(radius.iter().map(|&a| a as f32)),
@@ -125,8 +130,8 @@ impl Logger {
             display,
             diameter: mean_diameter(&radius),
             reference: None,
-            stress_curve: Vec::new(),
-            volume_curve: Vec::new(),
+            curves: Default::default(),
+            fit,
             force_scale: 0.0,
             live,
         })
@@ -243,13 +248,11 @@ impl Logger {
                 angle: s.angle.clone(),
                 frame: s.frame,
                 hoods: None,
-                pressure: s
-                    .box_state
-                    .as_ref()
-                    .map_or(0.0, |b| 0.5 * (b.stress.xx + b.stress.zz)),
             });
-            self.stress_curve.clear();
-            self.volume_curve.clear();
+            self.curves.clear();
+            if s.context.reference.is_none() {
+                super::curves::log_waiting(&self.rec)?;
+            }
         }
         self.particles(s)?;
         self.contacts(s)?;
@@ -453,42 +456,14 @@ impl Logger {
         let (_, ezz, ev) = b.strains(r.x0, r.z0);
         rec.log("plots/strain/volumetric", &Scalars::single(ev))?;
         rec.log("plots/strain/axial", &Scalars::single(ezz))?;
-        let p = self
-            .reference
-            .as_ref()
-            .map_or(0.0, |r| r.pressure)
-            .max(f64::MIN_POSITIVE);
-        let x = (-100.0 * ezz) as f32;
-        self.stress_curve
-            .push([x, (10.0 * (b.wall_zz - b.wall_xx) / p) as f32]);
-        self.volume_curve.push([x, (100.0 * ev) as f32]);
-        for curve in [&mut self.stress_curve, &mut self.volume_curve] {
-            if curve.len() > 2000 {
-                // Keep every other point: the curve stays ≤ 2000 points long.
-                *curve = curve.iter().copied().step_by(2).collect();
-            }
-        }
-        // x = −ε_zz (%), y = 10·(σzz − σxx)/p and ε_v (%): the view names say so.
-        for (path, curve, colour) in [
-            ("curves/stress", &self.stress_curve, [214, 39, 40]),
-            ("curves/volume", &self.volume_curve, [44, 160, 44]),
-        ] {
-            rec.log(
-                format!("{path}/curve"),
-                &LineStrips2D::new([LineStrip2D::from_iter(curve.iter().copied())])
-                    .with_radii([0.05f32])
-                    .with_colors([rgb(colour)]),
-            )?;
-            rec.log(
-                format!("{path}/axes"),
-                &LineStrips2D::new([
-                    LineStrip2D::from_iter([[0.0f32, 0.0], [16.0, 0.0]]),
-                    LineStrip2D::from_iter([[0.0f32, -5.0], [0.0, 20.0]]),
-                ])
-                .with_radii([0.03f32])
-                .with_colors([rgb([90, 90, 90])]),
-            )?;
-        }
+        self.curves.push(super::curves::Sample {
+            e: -ezz,
+            ev,
+            szz: b.wall_zz,
+            sxx: b.wall_xx,
+            tensor: b.stress,
+        });
+        self.curves.log(rec, s.law, self.fit.as_ref())?;
         Ok(())
     }
 }

@@ -14,6 +14,8 @@
 
 mod bands;
 mod colour;
+mod curves;
+pub mod figure;
 mod layout;
 mod logger;
 pub mod read;
@@ -31,6 +33,7 @@ use crate::io::scenario::Cadence;
 pub use crate::io::scenario::Display;
 use crate::io::scenario::Scenario;
 use crate::measure::box_state::{self as measure, BoxState};
+pub use crate::measure::mohr::YieldLine;
 use crate::model::walls::BoxWalls;
 use crate::watch::{Context, Level, Monitor, Phase};
 
@@ -73,6 +76,8 @@ pub struct Options {
     pub display: Display,
     /// Frames the channel holds before new ones are dropped. Default 4.
     pub queue: usize,
+    /// A sweep's flow function for the Mohr plane (`--fit`), beside the paper's line.
+    pub fit: Option<YieldLine>,
 }
 
 impl Options {
@@ -89,6 +94,7 @@ impl Options {
                 strain_radius: r.strain_radius,
             },
             queue: r.queue,
+            fit: None,
         }
     }
 }
@@ -139,6 +145,8 @@ pub(crate) struct Snapshot {
     pub kinetic_energy: f64,
     pub coordination: f64,
     pub dropped_so_far: u64,
+    /// The contact law's μs and kc/k2 (they change when the debugger's sliders move).
+    pub law: curves::LawNow,
 }
 
 static SNAPSHOTS: AtomicU64 = AtomicU64::new(0);
@@ -197,6 +205,10 @@ impl Snapshot {
             box_state,
             kinetic_energy: p.kinetic_energy() + p.rotational_energy(),
             dropped_so_far,
+            law: curves::LawNow {
+                mu: w.law.friction.map_or(0.0, |f| f.mu_s),
+                kc_over_k2: w.law.normal.cohesion_ratio(),
+            },
         }
     }
 }
@@ -264,21 +276,32 @@ impl Recorder {
         anyhow::ensure!(!options.sinks.is_empty(), "a recording needs a sink");
         let rec = open(&options.sinks, name)?;
         let live = (options.sinks.iter()).any(|s| matches!(s, Sink::Connect(_) | Sink::Spawn));
-        let mut logger = logger::Logger::new(rec, document, world, options.display, live)?;
+        let mut logger = logger::Logger::new(
+            rec,
+            document,
+            world,
+            options.display,
+            options.fit.clone(),
+            live,
+        )?;
         let (tx, rx) = mpsc::sync_channel(options.queue.max(1));
         let handle = std::thread::Builder::new()
             .name("dem-recorder".into())
             .spawn(move || logger.run(rx))
             .context("cannot start the recorder thread")?;
         LOGGER_THREADS.fetch_add(1, Ordering::Relaxed);
-        Ok(Recorder {
+        let mut recorder = Recorder {
             tx: Some(tx),
             logger: Some(handle),
             cadence: options.cadence,
             last_frame: None,
             origin: 0,
             report: Report::default(),
-        })
+        };
+        if let Some(f) = &options.fit {
+            recorder.note(Level::Info, &format!("Mohr plane: {}", f.label));
+        }
+        Ok(recorder)
     }
 
     /// Logs an event that belongs to no world state (at step 0), e.g. why a session never

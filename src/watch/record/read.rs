@@ -22,6 +22,9 @@ pub struct ComponentStats {
     pub min_instances: usize,
     /// Instances of the batch logged at each `step` (temporal batches).
     pub by_step: BTreeMap<i64, usize>,
+    /// Timeline → the time of each temporal batch on it, in the order logged (a batch logged
+    /// without a timeline is absent from that timeline's list).
+    pub times: BTreeMap<String, Vec<i64>>,
 }
 
 /// What a recording holds.
@@ -87,6 +90,11 @@ pub fn read_rrd(path: &Path) -> anyhow::Result<RrdSummary> {
             .iter()
             .find(|(name, _)| name.as_str() == "step")
             .map(|(_, col)| col.times_raw().to_vec());
+        let times: Vec<(String, Vec<i64>)> = chunk
+            .timelines()
+            .iter()
+            .map(|(name, col)| (name.to_string(), col.times_raw().to_vec()))
+            .collect();
         for column in chunk.components().values() {
             let name = column.descriptor.component.to_string();
             let list = &column.list_array;
@@ -107,6 +115,11 @@ pub fn read_rrd(path: &Path) -> anyhow::Result<RrdSummary> {
                     stats.temporal += 1;
                     if let Some(step) = steps.as_ref().and_then(|s| s.get(r)) {
                         stats.by_step.insert(*step, n);
+                    }
+                    for (name, t) in &times {
+                        if let Some(&t) = t.get(r) {
+                            stats.times.entry(name.clone()).or_default().push(t);
+                        }
                     }
                 }
                 stats.min_instances = if stats.temporal + stats.static_ == 1 {
