@@ -39,8 +39,8 @@ record scenarios/biaxial.toml biaxial shear-strain --prep-cache "$out/preparatio
 record scenarios/cohesive-settling.toml cohesive coordination
 record scenarios/compression.toml cohesionless non-affine
 
-shot biaxial-peak biaxial-peak 25
-shot biaxial biaxial-critical-state 25
+shot biaxial-peak biaxial-peak 40
+shot biaxial biaxial-critical-state 60
 shot cohesive force-chains-cohesive 25
 shot cohesionless force-chains-cohesionless 25
 

@@ -112,6 +112,18 @@ pub fn view(
         .viewport
         .with_title(title.clone())
         .with_inner_size([1600.0, 1000.0]);
+    // A window that only takes a screenshot starts from no saved viewer state: a layout the
+    // viewer kept from an earlier session (its app.ron, shared with the stock `rerun` viewer)
+    // would otherwise replace the recording's default blueprint in the picture.
+    let scratch = match &screenshot {
+        Some(_) => {
+            let dir = std::env::temp_dir().join(format!("dem-view-state-{}", std::process::id()));
+            options.persistence_path = Some(dir.clone());
+            options.persist_window = false;
+            Some(dir)
+        }
+        None => None,
+    };
     let handle = runtime.handle().clone();
     let closing = interrupted.clone();
     let result = eframe::run_native(
@@ -144,6 +156,9 @@ pub fn view(
             }))
         }),
     );
+    if let Some(dir) = scratch {
+        let _ = std::fs::remove_dir_all(dir);
+    }
     result.map_err(|e| anyhow::anyhow!("the window failed: {e}"))?;
     Ok(interrupted.load(std::sync::atomic::Ordering::SeqCst))
 }
@@ -267,6 +282,15 @@ impl eframe::App for DemApp {
 
     fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
         self.viewer.logic(ctx, frame);
+    }
+
+    /// A window that only takes a screenshot has no user: the pointer is gone, so no hover
+    /// tooltip (a virtual display starts it in the window's middle) lands in the picture.
+    fn raw_input_hook(&mut self, ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        self.viewer.raw_input_hook(ctx, raw_input);
+        if self.screenshot.is_some() {
+            raw_input.events.push(egui::Event::PointerGone);
+        }
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {

@@ -151,7 +151,7 @@ impl Curves {
             y: Axis {
                 lo,
                 hi,
-                title: "stress (N/m), walls".into(),
+                title: "σ (N/m), walls".into(),
             },
             height: HEIGHT,
         };

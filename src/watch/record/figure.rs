@@ -178,7 +178,7 @@ pub(crate) fn legend_row(
     let [_, top] = fig.map(fig.x.lo, fig.y.hi);
     let placed: Vec<([f32; 2], String, [u8; 3])> = (items.iter().enumerate())
         .map(|(i, (name, colour))| {
-            let u = WIDTH * (0.45 + 0.5 * (i as f64 + 0.5) / n as f64);
+            let u = WIDTH * (0.5 + 0.5 * (i as f64 + 0.5) / n as f64);
             (
                 [u as f32, top - (0.12 * HEIGHT) as f32],
                 (*name).to_owned(),
