@@ -125,6 +125,7 @@ impl Curves {
         if self.samples.len() == 1 {
             for f in FIGURES {
                 rec.log(format!("{f}/note"), &Boxes2D::clear_fields())?;
+                rec.log(format!("{f}/note/room"), &Boxes2D::clear_fields())?;
             }
         }
         let peak = self.peak();
@@ -384,6 +385,16 @@ pub(crate) fn log_waiting(rec: &RecordingStream) -> anyhow::Result<()> {
             rec,
             &format!("{f}/note"),
             &[(at, text.to_owned(), MOBILISED)],
+        )?;
+        // The frame's room, invisible: a text alone has no extent for the view to fit.
+        rec.log(
+            format!("{f}/note/room"),
+            &Boxes2D::from_centers_and_half_sizes(
+                [at],
+                [[0.5 * WIDTH as f32, 0.5 * HEIGHT as f32]],
+            )
+            .with_radii([ui(0.0)])
+            .with_colors([rerun::Color::from_unmultiplied_rgba(0, 0, 0, 0)]),
         )?;
     }
     Ok(())
