@@ -264,7 +264,6 @@ fn a_biaxial_recording_shows_preparation_loading_and_the_curves_against_strain()
         "figures/stress/sigma_zz",
         "figures/stress/sigma_xx",
         "figures/stress/deviator",
-        "figures/stress/axes",
         "figures/volume/volumetric",
         "figures/mohr/circles",
         "figures/mohr/lines",
@@ -281,12 +280,26 @@ fn a_biaxial_recording_shows_preparation_loading_and_the_curves_against_strain()
             "{entity}: {on:?}"
         );
     }
+    // The axes are logged when their ranges change (in round steps): on the first frame, a few
+    // times more, with their tick labels, on the strain timeline too.
+    let axes = r
+        .component("figures/stress/axes", "LineStrips2D:strips")
+        .unwrap();
+    let ticks = r
+        .component("figures/stress/ticks", "Boxes2D:labels")
+        .unwrap();
+    assert!(
+        axes.temporal >= 2 && axes.temporal < loading / 2,
+        "axes logged {} times in {loading} frames",
+        axes.temporal
+    );
+    assert_eq!(ticks.temporal, axes.temporal);
     assert_eq!(
-        r.component("figures/stress/ticks", "Boxes2D:labels")
+        axes.times["compression_1e-4"][0],
+        r.component("figures/stress/deviator", "LineStrips2D:strips")
             .unwrap()
-            .temporal,
-        loading,
-        "tick labels on every frame"
+            .times["compression_1e-4"][0],
+        "the first axes come with the first curve"
     );
     // The Mohr plane: walls and contacts now, and the peak once found; the mobilised line and
     // the paper's line for μ = 0.5 (no fit was given).

@@ -67,6 +67,9 @@ pub(crate) struct Curves {
     samples: Vec<Sample>,
     /// The largest σ1 so far: the Mohr plane's σ axis only grows.
     sigma_max: f64,
+    /// The axes last logged, per figure (stress, volume, Mohr): axes are logged again only when
+    /// their ranges change (in round steps, seldom), and a frame shows the latest ones logged.
+    axes: [Option<Figure>; 3],
 }
 
 impl Curves {
@@ -74,6 +77,7 @@ impl Curves {
     pub fn clear(&mut self) {
         self.samples.clear();
         self.sigma_max = 0.0;
+        self.axes = Default::default();
     }
 
     /// Adds a frame.
@@ -114,12 +118,12 @@ impl Curves {
 
     /// Logs the three figures.
     pub fn log(
-        &self,
+        &mut self,
         rec: &RecordingStream,
         law: LawNow,
         fit: Option<&YieldLine>,
     ) -> anyhow::Result<()> {
-        let Some(now) = self.samples.last() else {
+        let Some(&now) = self.samples.last() else {
             return Ok(());
         };
         if self.samples.len() == 1 {
@@ -131,7 +135,7 @@ impl Curves {
         let peak = self.peak();
         self.log_stress(rec, peak)?;
         self.log_volume(rec, peak)?;
-        self.log_mohr(rec, now, peak, law, fit)
+        self.log_mohr(rec, &now, peak, law, fit)
     }
 
     fn strain_axis(&self) -> Axis {
@@ -143,7 +147,7 @@ impl Curves {
         }
     }
 
-    fn log_stress(&self, rec: &RecordingStream, peak: Option<Peak>) -> anyhow::Result<()> {
+    fn log_stress(&mut self, rec: &RecordingStream, peak: Option<Peak>) -> anyhow::Result<()> {
         let s = &self.samples;
         let values = s.iter().flat_map(|s| [s.szz, s.sxx, s.szz - s.sxx]);
         let (lo, hi) = range_of(values, &[]);
@@ -156,7 +160,7 @@ impl Curves {
             },
             height: HEIGHT,
         };
-        fig.log_axes(rec, "figures/stress")?;
+        let new_axes = axes_if_new(&mut self.axes[0], &fig, rec, "figures/stress")?;
         let series: [(&str, &str, [u8; 3], fn(&Sample) -> f64); 3] = [
             ("sigma_zz", "σzz", SZZ, |s| s.szz),
             ("sigma_xx", "σxx", SXX, |s| s.sxx),
@@ -172,7 +176,9 @@ impl Curves {
             )?;
         }
         let names: Vec<(&str, [u8; 3])> = series.iter().map(|s| (s.1, s.2)).collect();
-        legend_row(rec, &fig, "figures/stress/legend", &names)?;
+        if new_axes {
+            legend_row(rec, &fig, "figures/stress/legend", &names)?;
+        }
         let marks = peak.map(|p| {
             let q = p.szz - p.sxx;
             (
@@ -184,7 +190,7 @@ impl Curves {
         mark_peak(rec, &fig, "figures/stress/peak", marks)
     }
 
-    fn log_volume(&self, rec: &RecordingStream, peak: Option<Peak>) -> anyhow::Result<()> {
+    fn log_volume(&mut self, rec: &RecordingStream, peak: Option<Peak>) -> anyhow::Result<()> {
         let s = &self.samples;
         let (lo, hi) = range_of(s.iter().map(|s| 100.0 * s.ev), &[0.5, -0.5]);
         let fig = Figure {
@@ -196,7 +202,7 @@ impl Curves {
             },
             height: HEIGHT,
         };
-        fig.log_axes(rec, "figures/volume")?;
+        axes_if_new(&mut self.axes[1], &fig, rec, "figures/volume")?;
         curve(
             rec,
             &fig,
@@ -215,7 +221,7 @@ impl Curves {
     }
 
     fn log_mohr(
-        &self,
+        &mut self,
         rec: &RecordingStream,
         now: &Sample,
         peak: Option<Peak>,
@@ -247,7 +253,7 @@ impl Curves {
             },
             height: HEIGHT,
         };
-        fig.log_axes(rec, "figures/mohr")?;
+        axes_if_new(&mut self.axes[2], &fig, rec, "figures/mohr")?;
         // The circles, each named at a point of its own on its arc (the walls' and the
         // contacts' nearly coincide: their names sit at different angles).
         // Circles whose names would overlap share one name (the names hang at 0.62π on the
@@ -329,8 +335,13 @@ impl Curves {
                 .map(|s| (s, l.tau(s)))
                 .filter(|&(s, t)| fig.contains(s, t))
                 .collect();
+            // A straight line: its first and last points in the frame.
             strips.push(LineStrip2D::from_iter(
-                inside.iter().map(|&(s, t)| fig.map(s, t)),
+                inside
+                    .first()
+                    .into_iter()
+                    .chain(inside.last())
+                    .map(|&(s, t)| fig.map(s, t)),
             ));
             if let (Some(first), Some(last)) = (inside.first(), inside.last()) {
                 let f = [0.82, 0.64, 0.46][i % 3];
@@ -370,6 +381,21 @@ impl Curves {
         names.push(([u, v + 0.23], note, MOBILISED));
         labels(rec, "figures/mohr/names", &names)
     }
+}
+
+/// Logs `fig`'s axes at `path` unless they are those of `last`; true when logged.
+fn axes_if_new(
+    last: &mut Option<Figure>,
+    fig: &Figure,
+    rec: &RecordingStream,
+    path: &str,
+) -> anyhow::Result<bool> {
+    if last.as_ref() == Some(fig) {
+        return Ok(false);
+    }
+    fig.log_axes(rec, path)?;
+    *last = Some(fig.clone());
+    Ok(true)
 }
 
 /// The three figures' entity roots.
