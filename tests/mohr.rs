@@ -132,6 +132,25 @@ fn the_fitted_flow_function_is_tangent_to_the_circles_it_was_fitted_to() {
     let near = fitted_line(&fits, 0.4, 0.0).unwrap();
     assert!(near.label.contains("μ = 0.5"), "{}", near.label);
     assert!(fitted_line(&Fits::default(), 0.5, 0.0).is_none());
+    // Groups of one μ and kc (a sensitivity sweep): the reference group stands for them.
+    let mut sens = fits.clone();
+    sens.groups = vec![
+        Group {
+            label: "dt/2".into(),
+            mu: 0.5,
+            ..Group::default()
+        },
+        Group {
+            label: "base".into(),
+            mu: 0.5,
+            fit: fit.clone(),
+            ..Group::default()
+        },
+    ];
+    sens.reference = Some("base".into());
+    let base = fitted_line(&sens, 0.5, 0.0).unwrap();
+    assert!(base.label.contains("group base"), "{}", base.label);
+    assert!((base.friction_angle_deg - phi).abs() < 1e-9);
 }
 
 #[test]

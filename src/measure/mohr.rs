@@ -86,11 +86,19 @@ pub fn paper_line(mu: f64) -> Option<YieldLine> {
 }
 
 /// The flow function a sweep measured for friction `mu` and cohesion `kc` (N/m): the group of
-/// `fits` with that μ and kc, or, when there is none, the group closest in μ and then in kc
-/// (the label says which group it is). `None` when the sweep has no fitted group.
+/// `fits` with that μ and kc (of several, the sweep's reference), or, when there is none, the
+/// group closest in μ and then in kc (the label says which group it is). `None` when the sweep
+/// has no fitted group.
 pub fn fitted_line(fits: &Fits, mu: f64, kc: f64) -> Option<YieldLine> {
+    let reference = fits.reference.as_deref();
+    let key = |g: &crate::measure::ensemble::Group| {
+        (
+            (g.mu - mu).abs(),
+            (g.kc - kc).abs(),
+            u8::from(Some(g.label.as_str()) != reference),
+        )
+    };
     let g = fits.groups.iter().min_by(|a, b| {
-        let key = |g: &crate::measure::ensemble::Group| ((g.mu - mu).abs(), (g.kc - kc).abs());
         key(a)
             .partial_cmp(&key(b))
             .unwrap_or(std::cmp::Ordering::Equal)
@@ -98,11 +106,14 @@ pub fn fitted_line(fits: &Fits, mu: f64, kc: f64) -> Option<YieldLine> {
     let phi = g.fit.friction_angle_deg;
     let range =
         |i: Option<[f64; 2]>| i.map_or(String::new(), |[a, b]| format!(" [{a:.1}, {b:.1}]"));
-    let name = if fits.title.is_empty() {
+    let mut name = if fits.title.is_empty() {
         "sweep".to_owned()
     } else {
         fits.title.clone()
     };
+    if !g.label.is_empty() {
+        name = format!("{name}, group {}", g.label);
+    }
     Some(YieldLine {
         friction_angle_deg: phi,
         cohesion: g.fit.cohesion,
