@@ -407,28 +407,30 @@ fn a_sweeps_fit_is_drawn_in_the_mohr_plane_and_a_file_that_is_no_fit_is_refused(
         .unwrap();
     assert_eq!(lines.max_instances, 3);
 
-    let missing = run(&dir.join("nothing.json"), "out2");
-    let err = stderr(&missing);
-    assert_eq!(missing.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("nothing.json") && err.contains("fix:"),
-        "{err}"
-    );
-    let scenario = dir.join("not-fits.json");
-    std::fs::write(&scenario, r#"{"title": 3}"#).unwrap();
-    let wrong = run(&scenario, "out3");
-    let err = stderr(&wrong);
-    assert_eq!(wrong.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("not a sweep's fits.json") && err.contains("fix:"),
-        "{err}"
-    );
-    let empty = dir.join("empty.json");
-    std::fs::write(&empty, r#"{"title": "", "runs": [], "groups": []}"#).unwrap();
-    let none = run(&empty, "out4");
-    let err = stderr(&none);
-    assert_eq!(none.status.code(), Some(2), "{err}");
-    assert!(err.contains("no fitted group"), "{err}");
+    // Refused before the run, naming the file and the fix: a file that is not there, one that
+    // is no fits.json, one without a fitted group.
+    for (name, text, says) in [
+        ("nothing.json", None, "nothing.json"),
+        (
+            "not-fits.json",
+            Some(r#"{"title": 3}"#),
+            "not a sweep's fits.json",
+        ),
+        (
+            "empty.json",
+            Some(r#"{"title": "", "runs": [], "groups": []}"#),
+            "no fitted group",
+        ),
+    ] {
+        let file = dir.join(name);
+        if let Some(t) = text {
+            std::fs::write(&file, t).unwrap();
+        }
+        let out = run(&file, &format!("out-{name}"));
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(says) && err.contains("fix:"), "{name}: {err}");
+    }
 }
 
 #[test]

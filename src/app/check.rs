@@ -24,7 +24,7 @@ pub(crate) fn check(path: &Path) -> anyhow::Result<ExitCode> {
             println!(
                 "  {:<16} p = {:>6} N/m  μ = {:<4} kc = {:<8e} T = {:.3} s  I = {:.1e}  {} steps  preparation {}",
                 r.name, b.pressure, s.law.friction.map_or(0.0, |f| f.mu_s),
-                match s.law.normal { NormalModel::Luding(l) => l.kc, NormalModel::Linear(_) => 0.0 },
+                s.law.normal.kc(),
                 b.period, biaxial::inertial_number(s), s.steps, biaxial::preparation_key(s)
             );
             let set: Vec<String> = (r.set.iter().flat_map(crate::experiments::sweep::flat_set))

@@ -134,13 +134,8 @@ pub(crate) fn read_fit(
             file.display()
         ))
     })?;
-    let law = s.world().law;
-    let mu = law.friction.map_or(0.0, |f| f.mu_s);
-    let kc = match law.normal {
-        crate::model::contact::NormalModel::Luding(l) => l.kc,
-        crate::model::contact::NormalModel::Linear(_) => 0.0,
-    };
-    crate::measure::mohr::fitted_line(&fits, mu, kc).ok_or_else(|| {
+    let mu = s.law.friction.map_or(0.0, |f| f.mu_s);
+    crate::measure::mohr::fitted_line(&fits, mu, s.law.normal.kc()).ok_or_else(|| {
         BadInput(format!(
             "--fit {}: the sweep has no fitted group (a group needs two pressures of one μ and kc)\n  fix: {fix}",
             file.display()

@@ -159,7 +159,7 @@ pub const PEAK_WINDOW: f64 = 0.01;
 const WINDOW_SLACK: f64 = 1.0 + 1e-9;
 
 /// The mean of `y` over the samples whose `x` lies within `window/2` of sample `i`'s.
-fn window_mean(x: &[f64], y: &[f64], i: usize, window: f64) -> f64 {
+pub fn window_mean(x: &[f64], y: &[f64], i: usize, window: f64) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for (xj, yj) in x.iter().zip(y) {
         if (xj - x[i]).abs() <= WINDOW_SLACK * 0.5 * window {

@@ -53,6 +53,13 @@ impl NormalModel {
             NormalModel::Luding(l) => l.elastic_energy(delta, delta_max, a12),
         }
     }
+    /// The cohesive stiffness kc, N/m (0 for the linear law, which has no cohesion).
+    pub fn kc(&self) -> f64 {
+        match self {
+            NormalModel::Linear(_) => 0.0,
+            NormalModel::Luding(l) => l.kc,
+        }
+    }
     /// kc/k2 (0 for the linear law, which has no cohesion).
     pub fn cohesion_ratio(&self) -> f64 {
         match self {

@@ -15,7 +15,7 @@
 use rerun::{Boxes2D, LineStrip2D, LineStrips2D, RecordingStream};
 
 use super::figure::{crosses, labels, legend_row, range_of, rgb, ui, Axis, Figure, HEIGHT, WIDTH};
-use crate::measure::analysis::{window_average, PEAK_WINDOW};
+use crate::measure::analysis::{window_average, window_mean, PEAK_WINDOW};
 use crate::measure::box_state::Tensor2;
 use crate::measure::mohr::{paper_line, MohrCircle, YieldLine};
 
@@ -107,7 +107,7 @@ impl Curves {
         if last - e[i] < PEAK_WINDOW {
             return None;
         }
-        let at = |y: Vec<f64>| window_average(&e, &y, PEAK_WINDOW)[i];
+        let at = |y: Vec<f64>| window_mean(&e, &y, i, PEAK_WINDOW);
         Some(Peak {
             e: e[i],
             szz: at(s.iter().map(|s| s.szz).collect()),
@@ -158,7 +158,6 @@ impl Curves {
                 hi,
                 title: "σ (N/m), walls".into(),
             },
-            height: HEIGHT,
         };
         let new_axes = axes_if_new(&mut self.axes[0], &fig, rec, "figures/stress")?;
         let series: [(&str, &str, [u8; 3], fn(&Sample) -> f64); 3] = [
@@ -175,8 +174,8 @@ impl Curves {
                 colour,
             )?;
         }
-        let names: Vec<(&str, [u8; 3])> = series.iter().map(|s| (s.1, s.2)).collect();
         if new_axes {
+            let names: Vec<(&str, [u8; 3])> = series.iter().map(|s| (s.1, s.2)).collect();
             legend_row(rec, &fig, "figures/stress/legend", &names)?;
         }
         let marks = peak.map(|p| {
@@ -200,7 +199,6 @@ impl Curves {
                 hi,
                 title: "volumetric strain ε_v (%)".into(),
             },
-            height: HEIGHT,
         };
         axes_if_new(&mut self.axes[1], &fig, rec, "figures/volume")?;
         curve(
@@ -251,7 +249,6 @@ impl Curves {
                 hi: tau_hi,
                 title: "shear stress τ (N/m)".into(),
             },
-            height: HEIGHT,
         };
         axes_if_new(&mut self.axes[2], &fig, rec, "figures/mohr")?;
         // The circles, each named at a point of its own on its arc (the walls' and the

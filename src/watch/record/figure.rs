@@ -27,13 +27,11 @@ pub(crate) struct Axis {
     pub title: String,
 }
 
-/// A frame of [`WIDTH`] × `height` scene units showing `x` horizontally and `y` vertically.
+/// A frame of [`WIDTH`] × [`HEIGHT`] scene units showing `x` horizontally and `y` vertically.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Figure {
     pub x: Axis,
     pub y: Axis,
-    /// Frame height, scene units ([`HEIGHT`], or what equal scales need).
-    pub height: f64,
 }
 
 /// `rgb` as a Rerun colour.
@@ -50,7 +48,7 @@ impl Figure {
     /// The scene point of data point (x, y). Rerun's 2D y points down: the frame's is flipped.
     pub fn map(&self, x: f64, y: f64) -> [f32; 2] {
         let u = (x - self.x.lo) / (self.x.hi - self.x.lo) * WIDTH;
-        let v = (y - self.y.lo) / (self.y.hi - self.y.lo) * self.height;
+        let v = (y - self.y.lo) / (self.y.hi - self.y.lo) * HEIGHT;
         [u as f32, -v as f32]
     }
 
