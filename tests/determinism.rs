@@ -50,6 +50,7 @@ fn scene_with(law: ContactLaw) -> World {
         skin: 0.15e-3,
         max_overlap: 0.2,
         suggested_dt: 1e-7,
+        integrator: Default::default(),
     };
     World::new(p, walls, law, settings)
 }
@@ -537,4 +538,26 @@ fn a_panic_on_a_helper_reaches_the_caller_and_ends_the_run() {
         .map(|m| m.to_string())
         .unwrap_or_default();
     assert_eq!(message, "a helper's sweep failed");
+}
+
+#[test]
+fn the_predicted_scheme_gives_bit_identical_results_on_any_thread_count_and_in_single_steps() {
+    // Its own pair loop adds in the reference order and applies the located switches' impulses
+    // list by list in block order, so neither the split over threads nor the joined kicks of
+    // `run` may change a bit. 12 000 Luding disks with cohesion, friction, gravity and a
+    // stress-controlled lid: every kind of switch happens.
+    let mut w = scene();
+    w.settings.integrator = dem::model::timestep::Integrator::Predicted;
+    let mut plain = scene();
+    let ([one, two, four], single) = runs_and_single_steps(&w, 300, [1, 2, 4]);
+    same_bits_on_1_2_4_threads_and_single_steps(&one, &two, &four, &single);
+    assert_eq!(one.pairs.history, two.pairs.history);
+    assert!(one.swept_steps == 0, "the predicted scheme never sweeps");
+    // It is another scheme: the same 300 steps under velocity Verlet end elsewhere.
+    plain.run(300).unwrap();
+    let bits = crate::support::state_bits;
+    assert!(
+        bits(&plain) != bits(&one),
+        "the predicted scheme ran velocity Verlet"
+    );
 }

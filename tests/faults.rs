@@ -671,3 +671,34 @@ fn an_output_that_cannot_be_written_is_named_and_a_damaged_sweep_summary_is_redo
     assert_eq!(report.ran, vec![name.clone()]);
     assert_eq!(std::fs::read_to_string(&summary).unwrap(), text);
 }
+
+#[test]
+fn an_unknown_integrator_and_a_dt_beyond_the_predicted_schemes_bound_are_refused_with_the_fix() {
+    let path = "scenarios/stability/dt-0.5.toml";
+    let text = std::fs::read_to_string(path).unwrap();
+    let with = |line: &str, gamma: &str| {
+        let t = text.replacen("[simulation]", &format!("[simulation]\n{line}"), 1);
+        let t = t.replacen("gamma_n = 0.0", &format!("gamma_n = {gamma}"), 1);
+        dem::io::scenario::Scenario::from_text(path, &t)
+    };
+    let e = with("integrator = \"leapfrog\"", "0.0")
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains(path) && e.contains("simulation.integrator") && e.contains("\"predicted\""),
+        "{e}"
+    );
+    // Δt = 1/ω0 with ζ = 0.7: within velocity Verlet's bound 2(√(1+ζ²) − ζ) = 1.04/ω0, beyond
+    // the predicted scheme's 2(√(1+4ζ²) − 2ζ) = 0.64/ω0.
+    let zeta_07 = "0.961";
+    assert!(with("integrator = \"velocity-verlet\"", zeta_07).is_ok());
+    let e = with("integrator = \"predicted\"", zeta_07)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("simulation.dt") && e.contains("2(√(1+4ζ²) − 2ζ)") && e.contains("fix"),
+        "{e}"
+    );
+}

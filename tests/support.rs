@@ -47,6 +47,7 @@ pub fn settings(dt: f64) -> Settings {
         skin: 0.05,
         max_overlap: 0.5,
         suggested_dt: dt / 2.0,
+        integrator: Default::default(),
     }
 }
 

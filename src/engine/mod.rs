@@ -8,5 +8,6 @@ pub mod fast;
 pub mod forces;
 pub mod integrate;
 pub mod neighbours;
+pub mod predicted;
 pub mod wall_contacts;
 pub mod world;

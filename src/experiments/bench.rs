@@ -80,6 +80,7 @@ fn settings() -> Settings {
         skin: 0.3 * RADII[0],
         max_overlap: 0.2,
         suggested_dt: DT / 2.0,
+        integrator: Default::default(),
     }
 }
 

@@ -3,10 +3,12 @@
 //! ([`World`]'s fields say which is which). The time step is [`step`], the state's health and the
 //! energies [`health`].
 
+mod predicted;
 mod step;
 
 pub mod health;
 
+use crate::model::timestep::Integrator;
 use glam::DVec2;
 
 use crate::engine::blocks;
@@ -33,6 +35,11 @@ pub struct Settings {
     pub max_overlap: f64,
     /// A time step to suggest when the run blows up, s.
     pub suggested_dt: f64,
+    /// The time integration scheme (velocity Verlet unless a scenario asks for another; files
+    /// written before the choice existed read as velocity Verlet, which they ran; it is written
+    /// only when it is another, so velocity Verlet's files and cache keys are as they were).
+    #[serde(default, skip_serializing_if = "Integrator::is_default")]
+    pub integrator: Integrator,
 }
 
 /// A 2D DEM world: particles, walls, contact law, neighbour list, clock.
@@ -93,6 +100,9 @@ pub struct World {
     /// Working memory of the kernels.
     #[serde(skip)]
     workspace: Workspace,
+    /// Working memory of the predicted scheme (empty under velocity Verlet).
+    #[serde(skip)]
+    scheme: crate::engine::predicted::Work,
     /// The smallest radius, m (0: not yet known; found at the next force evaluation).
     #[serde(skip)]
     min_radius: f64,
@@ -175,6 +185,7 @@ impl World {
             torque_stale: true,
             kernels: Kernels::default(),
             workspace: Workspace::default(),
+            scheme: Default::default(),
             min_radius: 0.0,
             locality: Locality::default(),
             last_bounds: unknown_bounds(),

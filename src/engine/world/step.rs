@@ -23,6 +23,7 @@ use crate::engine::blocks::{self, PairState};
 use crate::engine::diagnostics::{Diagnosis, Failure};
 use crate::engine::integrate;
 use crate::engine::wall_contacts::{self, WallSide, WallSum};
+use crate::model::timestep::Integrator;
 use crate::model::walls::{self, WallControl};
 
 use super::{unknown_bounds, World};
@@ -60,6 +61,9 @@ impl World {
 
     /// One step, its stages in order (see the module doc).
     fn advance(&mut self, pending_kick: bool, defer_kick: bool) -> Result<(), Diagnosis> {
+        if self.settings.integrator == Integrator::Predicted {
+            return self.advance_predicted(pending_kick, defer_kick);
+        }
         let dt = self.settings.dt;
         let rotation = self.rotating();
         if !rotation && self.torque_stale {
@@ -213,7 +217,7 @@ impl World {
     }
 
     /// The time at step `step` with the current Δt, s.
-    fn time_at(&self, step: u64) -> f64 {
+    pub(super) fn time_at(&self, step: u64) -> f64 {
         self.clock.1 + (step - self.clock.0) as f64 * self.settings.dt
     }
 
@@ -254,7 +258,7 @@ impl World {
         })
     }
 
-    fn kick_walls(&mut self, dt: f64) {
+    pub(super) fn kick_walls(&mut self, dt: f64) {
         for w in &mut self.walls {
             if w.is_stress_controlled() {
                 w.velocity += w.acceleration * 0.5 * dt;
@@ -262,7 +266,7 @@ impl World {
         }
     }
 
-    fn move_walls(&mut self, dt: f64) {
+    pub(super) fn move_walls(&mut self, dt: f64) {
         let t_new = self.time_at(self.step + 1);
         for (w, &(u0, t0)) in self.walls.iter_mut().zip(&self.path_origins) {
             match w.prescribed_offset(t_new, u0, t0) {
@@ -298,7 +302,7 @@ impl World {
     }
 
     /// The pair loop's overlap limits: (the limit, the limit × the smallest radius).
-    fn overlap_limits(&mut self) -> (f64, f64) {
+    pub(super) fn overlap_limits(&mut self) -> (f64, f64) {
         if self.min_radius <= 0.0 || self.min_radius.is_nan() {
             let r = &self.particles.radius;
             self.min_radius = r.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -370,7 +374,7 @@ impl World {
     }
 
     /// Stages 4c–4d, after all contacts: gravity, the stress-controlled walls' accelerations.
-    fn body_forces_and_wall_accelerations(&mut self) {
+    pub(super) fn body_forces_and_wall_accelerations(&mut self) {
         // 4c. Body force.
         let g = self.settings.gravity;
         if g != DVec2::ZERO {
@@ -392,7 +396,8 @@ impl World {
                 } => {
                     let w = &self.walls[k];
                     let load = pressure * walls::wall_length(&self.walls, length);
-                    (load + w.force.dot(w.normal) - damping * w.velocity) / mass
+                    let u = self.damping_velocity(k);
+                    (load + w.force.dot(w.normal) - damping * u) / mass
                 }
                 _ => 0.0,
             };
@@ -400,7 +405,7 @@ impl World {
         }
     }
 
-    fn account_work(&mut self, dt: f64) {
+    pub(super) fn account_work(&mut self, dt: f64) {
         let mut power = 0.0;
         for w in &self.walls {
             match &w.control {
@@ -415,7 +420,7 @@ impl World {
         self.work_in += power * dt;
     }
 
-    fn check_overlaps(&self, flagged: bool) -> Result<(), Diagnosis> {
+    pub(super) fn check_overlaps(&self, flagged: bool) -> Result<(), Diagnosis> {
         let limit = self.settings.max_overlap;
         let (ratio, pair) = if flagged {
             self.worst_pair_overlap()

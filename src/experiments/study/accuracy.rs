@@ -24,6 +24,7 @@ use crate::model::contact::{
     ContactLaw, CoulombFriction, FrictionLoad, LinearNormal, LudingNormal, NormalModel,
 };
 use crate::model::particles::Particles;
+use crate::model::timestep::Integrator;
 use crate::model::walls::Wall;
 
 /// One point of a work-precision curve.
@@ -55,6 +56,8 @@ impl Point {
 /// A quantity measured over a sweep of time steps.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Curve {
+    /// The integration scheme (its scenario name).
+    pub scheme: &'static str,
     /// What is measured, e.g. "linear collision: t_c".
     pub name: String,
     /// The exact value.
@@ -85,18 +88,31 @@ pub fn observed_order(points: &[Point]) -> f64 {
     num / den
 }
 
-fn settings(dt: f64, skin: f64) -> Settings {
+fn settings(dt: f64, skin: f64, scheme: Integrator) -> Settings {
     Settings {
         dt,
         gravity: DVec2::ZERO,
         skin,
         max_overlap: 0.9,
         suggested_dt: dt,
+        integrator: scheme,
     }
 }
 
 /// Two equal disks (radius a, mass m) approaching head-on at relative speed v0, just apart.
 pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
+    head_on_with(a, m, v0, law, dt, Integrator::VelocityVerlet)
+}
+
+/// [`head_on`] integrated by `scheme`.
+pub fn head_on_with(
+    a: f64,
+    m: f64,
+    v0: f64,
+    law: ContactLaw,
+    dt: f64,
+    scheme: Integrator,
+) -> World {
     let mut p = Particles::default();
     let gap = 1e-9 * a;
     p.push(
@@ -113,7 +129,7 @@ pub fn head_on(a: f64, m: f64, v0: f64, law: ContactLaw, dt: f64) -> World {
         a,
         m,
     );
-    World::new(p, Vec::new(), law, settings(dt, 0.5 * a))
+    World::new(p, Vec::new(), law, settings(dt, 0.5 * a, scheme))
 }
 
 /// What a two-body collision gave: duration, restitution, most attractive normal force.
@@ -142,6 +158,11 @@ pub fn collide(mut w: World, max_time: f64) -> Collision {
         let d = overlap(&w);
         if let Some(o) = w.outcomes().first() {
             f_min = f_min.min(o.normal);
+        }
+        // The predicted scheme locates its switches inside the step: the force there was
+        // reached too (Luding's most attractive force sits at one).
+        for s in w.switches() {
+            f_min = f_min.min(s.normal);
         }
         let cross = |(t0, d0): (f64, f64), (t1, d1): (f64, f64)| t0 + (t1 - t0) * d0 / (d0 - d1);
         match t_in {
@@ -177,7 +198,7 @@ fn steps_per(time: f64, ns: &[f64]) -> Vec<(f64, f64)> {
 pub const RESOLUTIONS: [f64; 8] = [10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 640.0, 1280.0];
 
 /// Linear collision of two 1 mm disks (m = 3π·1e-6 kg), k = 1e5 N/m, damping ratio ζ: t_c and e_n.
-pub fn linear_collision(zeta: f64, resolutions: &[f64]) -> [Curve; 2] {
+pub fn linear_collision(zeta: f64, resolutions: &[f64], scheme: Integrator) -> [Curve; 2] {
     let (a, m, k, v0) = (1e-3, 3.0 * std::f64::consts::PI * 1e-6, 1e5, 0.1);
     let m12 = 0.5 * m;
     let gamma = 2.0 * zeta * (k * m12).sqrt();
@@ -189,19 +210,19 @@ pub fn linear_collision(zeta: f64, resolutions: &[f64]) -> [Curve; 2] {
     let mut dur = Vec::new();
     let mut res = Vec::new();
     for (dt, n) in steps_per(tc, resolutions) {
-        let c = collide(head_on(a, m, v0, law, dt), 10.0 * tc);
+        let c = collide(head_on_with(a, m, v0, law, dt, scheme), 10.0 * tc);
         dur.push(Point::new(dt, n, c.duration, tc, c.run_time));
         res.push(Point::new(dt, n, c.restitution, e, c.run_time));
     }
     [
-        curve(format!("linear, ζ = {zeta}: t_c"), tc, dur),
-        curve(format!("linear, ζ = {zeta}: e_n"), e, res),
+        curve(scheme, format!("linear, ζ = {zeta}: t_c"), tc, dur),
+        curve(scheme, format!("linear, ζ = {zeta}: e_n"), e, res),
     ]
 }
 
 /// Luding collision (k1 = k2/2, k2 = 1e5 N/m, no damping): restitution √(k1/k2); with kc = k2/2,
 /// the most attractive force f_min.
-pub fn luding_collision(resolutions: &[f64]) -> [Curve; 2] {
+pub fn luding_collision(resolutions: &[f64], scheme: Integrator) -> [Curve; 2] {
     let (a, m, v0) = (1e-3, 3.0 * std::f64::consts::PI * 1e-6, 0.5);
     let m12 = 0.5 * m;
     let (k1, k2) = (5e4, 1e5);
@@ -223,14 +244,14 @@ pub fn luding_collision(resolutions: &[f64]) -> [Curve; 2] {
     let mut res = Vec::new();
     let mut fmin = Vec::new();
     for (dt, n) in steps_per(tc, resolutions) {
-        let c = collide(head_on(a, m, v0, plain, dt), 10.0 * tc);
+        let c = collide(head_on_with(a, m, v0, plain, dt, scheme), 10.0 * tc);
         res.push(Point::new(dt, n, c.restitution, e, c.run_time));
-        let c = collide(head_on(a, m, v0, sticky, dt), 10.0 * tc);
+        let c = collide(head_on_with(a, m, v0, sticky, dt, scheme), 10.0 * tc);
         fmin.push(Point::new(dt, n, c.f_min, f_min, c.run_time));
     }
     [
-        curve("Luding: e_n = √(k1/k2)".into(), e, res),
-        curve("Luding + cohesion: f_min".into(), f_min, fmin),
+        curve(scheme, "Luding: e_n = √(k1/k2)".into(), e, res),
+        curve(scheme, "Luding + cohesion: f_min".into(), f_min, fmin),
     ]
 }
 
@@ -238,7 +259,7 @@ pub fn luding_collision(resolutions: &[f64]) -> [Curve; 2] {
 /// k1 = k2 = 1e5 N/m, kt = 2e4 N/m, a little tangential damping so the stuck spring settles):
 /// the rolling speed 2v0/3, measured 2 t* after the start. The time step is a fraction of the
 /// disk–floor contact time t_c = π √(m/k).
-pub fn slide_to_roll(resolutions: &[f64]) -> Curve {
+pub fn slide_to_roll(resolutions: &[f64], scheme: Integrator) -> Curve {
     let (a, rho, g, mu, v0) = (1e-3, 3.0, 9.81, 0.3, 0.05);
     let m = rho * std::f64::consts::PI * a * a;
     let t_star = v0 / (3.0 * mu * g);
@@ -264,7 +285,7 @@ pub fn slide_to_roll(resolutions: &[f64]) -> Curve {
             a,
             m,
         );
-        let mut s = settings(dt, 0.3 * a);
+        let mut s = settings(dt, 0.3 * a, scheme);
         s.gravity = DVec2::new(0.0, -g);
         let floor = Wall::new("floor", DVec2::ZERO, DVec2::Y, law);
         let mut w = World::new(p, vec![floor], law, s);
@@ -275,12 +296,13 @@ pub fn slide_to_roll(resolutions: &[f64]) -> Curve {
         let v = w.particles.vel[0].x;
         pts.push(Point::new(dt, n, v, exact, run_time));
     }
-    curve("slide-to-roll: v = 2v0/3".into(), exact, pts)
+    curve(scheme, "slide-to-roll: v = 2v0/3".into(), exact, pts)
 }
 
-fn curve(name: String, exact: f64, points: Vec<Point>) -> Curve {
+fn curve(scheme: Integrator, name: String, exact: f64, points: Vec<Point>) -> Curve {
     let order = observed_order(&points);
     Curve {
+        scheme: scheme.name(),
         name,
         exact,
         points,
@@ -296,10 +318,13 @@ pub fn analytic(resolutions: &[f64], stop: &AtomicBool) -> Result<Vec<Curve>, In
         if stop.load(Ordering::Relaxed) {
             return Err(Interrupted);
         }
-        let mut curves = linear_collision(0.0, &[n]).to_vec();
-        curves.extend(linear_collision(0.1, &[n]));
-        curves.extend(luding_collision(&[n]));
-        curves.push(slide_to_roll(&[n]));
+        let mut curves = Vec::new();
+        for scheme in [Integrator::VelocityVerlet, Integrator::Predicted] {
+            curves.extend(linear_collision(0.0, &[n], scheme));
+            curves.extend(linear_collision(0.1, &[n], scheme));
+            curves.extend(luding_collision(&[n], scheme));
+            curves.push(slide_to_roll(&[n], scheme));
+        }
         match out.is_empty() {
             true => out = curves,
             false => out
@@ -317,6 +342,8 @@ pub fn analytic(resolutions: &[f64], stop: &AtomicBool) -> Result<Vec<Curve>, In
 /// One biaxial run of the study: its setting, measured values and run time.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct BiaxialPoint {
+    /// The integration scheme.
+    pub scheme: &'static str,
     /// Time step, s.
     pub dt: f64,
     /// Period T of the top wall, s.
@@ -337,7 +364,7 @@ pub struct BiaxialPoint {
 /// time step) for each `(dt, period)`; the first case is the reference.
 pub fn biaxial_cases(
     base: &crate::io::scenario::Scenario,
-    cases: &[(f64, f64)],
+    cases: &[(f64, f64, Integrator)],
     work: &std::path::Path,
     stop: &AtomicBool,
 ) -> anyhow::Result<Vec<BiaxialPoint>> {
@@ -345,7 +372,7 @@ pub fn biaxial_cases(
     let cache = work.join("preparations");
     let prepared = biaxial::prepared(base, &cache, stop)?;
     let mut out = Vec::new();
-    for (k, &(dt, period)) in cases.iter().enumerate() {
+    for (k, &(dt, period, scheme)) in cases.iter().enumerate() {
         let text = base
             .text
             .lines()
@@ -354,6 +381,8 @@ pub fn biaxial_cases(
                 match key {
                     "dt" => format!("dt = {dt:e}"),
                     "period" => format!("period = {period:e}"),
+                    "[simulation]" => format!("[simulation]\nintegrator = \"{}\"", scheme.name()),
+                    "integrator" => String::new(),
                     _ => l.to_owned(),
                 }
             })
@@ -364,6 +393,7 @@ pub fn biaxial_cases(
         // The case's preparation is the base one, stepped from here on with the case's dt.
         let mut w = prepared.clone();
         w.set_dt(dt);
+        w.settings.integrator = scheme;
         let key = biaxial::preparation_key(&case);
         crate::io::restart::save(&w, &cache.join(format!("prep-{key}.json")))?;
         let dir = work.join(format!("case-{k}"));
@@ -377,6 +407,7 @@ pub fn biaxial_cases(
             biaxial::End::Interrupted => return Err(Interrupted.into()),
         };
         out.push(BiaxialPoint {
+            scheme: scheme.name(),
             dt,
             period,
             inertial_number: s.inertial_number,

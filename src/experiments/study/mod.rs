@@ -5,6 +5,8 @@ pub mod accuracy;
 pub mod stability;
 
 use std::fmt::Write as _;
+
+use crate::model::timestep::Integrator;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -85,32 +87,35 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     // Δt (reference 8 T).
     let dts = [0.5 * dt0, dt0, 2.0 * dt0, 4.0 * dt0, 8.0 * dt0, 16.0 * dt0];
     let periods = [8.0 * t0, 4.0 * t0, 2.0 * t0, t0, 0.5 * t0, 0.25 * t0];
-    let by_dt = accuracy::biaxial_cases(
-        &base,
-        &dts.map(|d| (d, 4.0 * t0)),
-        &out.join("biaxial-dt"),
-        stop,
-    )?;
+    // Both schemes against Δt, each block relative to velocity Verlet's finest run.
+    let (vv, pr) = (Integrator::VelocityVerlet, Integrator::Predicted);
+    let mut dt_cases: Vec<_> = dts.iter().map(|&d| (d, 4.0 * t0, vv)).collect();
+    dt_cases.extend(dts.iter().map(|&d| (d, 4.0 * t0, pr)));
+    let by_dt_all = accuracy::biaxial_cases(&base, &dt_cases, &out.join("biaxial-dt"), stop)?;
+    let (by_dt, by_dt_p) = by_dt_all.split_at(dts.len());
+    let mut by_dt_p = by_dt_p.to_vec();
+    by_dt_p.insert(0, by_dt[0].clone());
     let by_t = accuracy::biaxial_cases(
         &base,
-        &periods.map(|t| (dt0, t)),
+        &periods.map(|t| (dt0, t, vv)),
         &out.join("biaxial-period"),
         stop,
     )?;
     std::fs::write(
         out.join("biaxial.json"),
-        serde_json::to_string_pretty(&(&by_dt, &by_t))?,
+        serde_json::to_string_pretty(&(&by_dt_all, &by_t))?,
     )?;
+    let by_dt = by_dt.to_vec();
     let mut md = String::new();
     writeln!(
         md,
         "Biaxial test ({}), relative to the first row of each block:\n",
         STUDY_BIAXIAL
     )?;
-    writeln!(md, "| Δt (s) | T (s) | I | peak q (N/m) | Δ peak | φ_peak (°) | Δφ (°) | critical q (N/m) | Δ critical | run time (s) |")?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(md, "| scheme | Δt (s) | T (s) | I | peak q (N/m) | Δ peak | φ_peak (°) | Δφ (°) | critical q (N/m) | Δ critical | run time (s) |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|")?;
     let mut curves = Vec::new();
-    for (block, pts) in [("Δt", &by_dt), ("T", &by_t)] {
+    for (block, pts) in [("Δt", &by_dt), ("Δt, predicted", &by_dt_p), ("T", &by_t)] {
         let r = &pts[0];
         let mut peak = Vec::new();
         let mut angle = Vec::new();
@@ -120,18 +125,63 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
             let dc = (p.critical_deviator - r.critical_deviator) / r.critical_deviator;
             writeln!(
                 md,
-                "| {:.1e} | {:.3} | {:.1e} | {:.2} | {:+.1} % | {:.2} | {:+.2} | {:.2} | {:+.1} % | {:.1} |",
-                p.dt, p.period, p.inertial_number, p.peak_deviator, 100.0 * dq, p.peak_angle, dphi, p.critical_deviator, 100.0 * dc, p.run_time
+                "| {} | {:.1e} | {:.3} | {:.1e} | {:.2} | {:+.1} % | {:.2} | {:+.2} | {:.2} | {:+.1} % | {:.1} |",
+                p.scheme, p.dt, p.period, p.inertial_number, p.peak_deviator, 100.0 * dq, p.peak_angle, dphi, p.critical_deviator, 100.0 * dc, p.run_time
             )?;
             if !std::ptr::eq(p, r) {
-                let x = if block == "Δt" { p.dt } else { p.period };
+                let x = if block == "T" { p.period } else { p.dt };
                 peak.push((x, dq.abs().max(1e-6)));
                 angle.push((x, (dphi.abs() / r.peak_angle).max(1e-6)));
             }
         }
         curves.push((block, peak, angle));
     }
+    for scheme in [vv, pr] {
+        // The largest Δt of the scheme's block whose peak is within 1 % of the reference (and
+        // every finer one too).
+        let mut best = None;
+        for p in if scheme == vv {
+            &by_dt[1..]
+        } else {
+            &by_dt_p[1..]
+        } {
+            let dq = (p.peak_deviator - by_dt[0].peak_deviator) / by_dt[0].peak_deviator;
+            if dq.abs() > 0.01 {
+                break;
+            }
+            best = Some(p.dt);
+        }
+        match best {
+            Some(dt) => writeln!(
+                md,
+                "\nThe largest Δt with the peak within 1 %, {}: {dt:.1e} s",
+                scheme.name()
+            )?,
+            None => writeln!(
+                md,
+                "\nNo Δt of the block keeps the peak within 1 %, {}",
+                scheme.name()
+            )?,
+        }
+    }
+    let mut merged: Vec<(&str, Vec<(String, Vec<(f64, f64)>)>)> = Vec::new();
     for (block, peak, angle) in curves {
+        let named = |what: &str| match block {
+            "Δt, predicted" => format!("{what}, predicted"),
+            "Δt" => format!("{what}, velocity Verlet"),
+            _ => what.to_owned(),
+        };
+        let key = if block == "T" { "T" } else { "Δt" };
+        let series = vec![
+            (named("peak deviator"), peak),
+            (named("peak friction angle"), angle),
+        ];
+        match merged.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, s)) => s.extend(series),
+            None => merged.push((key, series)),
+        }
+    }
+    for (block, series) in merged {
         let (file, x) = if block == "Δt" {
             ("biaxial_dt.png", "time step Δt (s)")
         } else {
@@ -142,10 +192,7 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
             &format!("Biaxial test: change against the reference, by {block}"),
             x,
             "relative change",
-            &[
-                ("peak deviator".into(), peak),
-                ("peak friction angle".into(), angle),
-            ],
+            &series,
         )?;
     }
     Ok(md)
@@ -159,23 +206,33 @@ pub fn run_stability(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     let mut md = String::new();
     writeln!(
         md,
-        "| ζ | bound ω0Δt = 2(√(1+ζ²) − ζ) | measured limit / bound |"
+        "| ζ | velocity Verlet: bound ω0Δt = 2(√(1+ζ²) − ζ) | measured / bound | predicted: bound 2(√(1+4ζ²) − 2ζ) | measured / bound |"
     )?;
-    writeln!(md, "|---|---|---|")?;
+    writeln!(md, "|---|---|---|---|---|")?;
     for zeta in [0.0, 0.1, 0.3, 0.5, 1.0] {
-        let limit = stability::measured_limit(1e5, zeta, stop)?;
+        let (vv, pr) = (Integrator::VelocityVerlet, Integrator::Predicted);
+        let limit = stability::measured_limit(1e5, zeta, vv, stop)?;
+        let limit_p = stability::measured_limit(1e5, zeta, pr, stop)?;
         writeln!(
             md,
-            "| {zeta} | {:.4} | {limit:.4} |",
-            2.0 * ((1.0f64 + zeta * zeta).sqrt() - zeta)
+            "| {zeta} | {:.4} | {limit:.4} | {:.4} | {limit_p:.4} |",
+            vv.bound(zeta),
+            pr.bound(zeta)
         )?;
     }
     md.push('\n');
-    writeln!(md, "| scene | expected | outcome | steps | energy change beyond work | largest overlap / radius | Z_max | Δt_pair/(√Z_max Δt) | multi-contact warning |")?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(md, "| scheme | scene | expected | outcome | steps | energy change beyond work | largest overlap / radius | Z_max | Δt_pair/(√Z_max Δt) | multi-contact warning |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
     let mut results = Vec::new();
-    for (file, expected) in stability::SUITE {
-        let r = stability::run_scene(&Path::new(STABILITY_SCENES).join(file), stop)?;
+    let runs = stability::SUITE.iter().flat_map(|&(file, vv, pr)| {
+        [
+            (file, Integrator::VelocityVerlet, vv),
+            (file, Integrator::Predicted, pr),
+        ]
+    });
+    for (file, scheme, expected) in runs {
+        let path = Path::new(STABILITY_SCENES).join(file);
+        let r = stability::run_scene_with(&path, Some(scheme), stop)?;
         let detail = match &r.outcome {
             stability::Outcome::Stable => String::new(),
             stability::Outcome::Refused(m) | stability::Outcome::Stopped(m) => {
@@ -193,7 +250,8 @@ pub fn run_stability(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
         };
         writeln!(
             md,
-            "| `{file}` | {expected} | **{}**{} | {} | {:+.1e} | {:.3} | {} | {:.2} | {} |",
+            "| {} | `{file}` | {expected} | **{}**{} | {} | {:+.1e} | {:.3} | {} | {:.2} | {} |",
+            scheme.name(),
             r.outcome.kind(),
             detail,
             r.steps,

@@ -10,15 +10,16 @@ use crate::engine::diagnostics::Interrupted;
 use crate::engine::world::{Settings, World};
 use crate::model::contact::{ContactLaw, LinearNormal, NormalModel};
 use crate::model::particles::Particles;
+use crate::model::timestep::Integrator;
 use crate::model::walls::Wall;
 
 /// A disk of radius 1 mm pressed between two walls (overlap δ0 on each side) and displaced by
 /// δ0/100: a linear oscillator of stiffness 2k and dashpot 2γ whose contacts never open.
-/// Returns the world and its stability bound (s).
-pub fn pressed_disk(k: f64, zeta: f64, dt_over_bound: f64) -> (World, f64) {
+/// Returns the world, integrated by `scheme`, and the scheme's stability bound (s).
+pub fn pressed_disk(k: f64, zeta: f64, dt_over_bound: f64, scheme: Integrator) -> (World, f64) {
     let (a, m) = (1e-3, 3.0 * std::f64::consts::PI * 1e-6);
     let gamma = zeta * (2.0 * k * m).sqrt(); // ζ = 2γ / (2√(2k m))
-    let bound = crate::model::timestep::critical_dt(2.0 * k, 2.0 * gamma, m);
+    let bound = scheme.critical_dt(2.0 * k, 2.0 * gamma, m);
     let law = ContactLaw {
         normal: NormalModel::Linear(LinearNormal { k, gamma }),
         friction: None,
@@ -37,14 +38,15 @@ pub fn pressed_disk(k: f64, zeta: f64, dt_over_bound: f64) -> (World, f64) {
         skin: 0.5 * a,
         max_overlap: 0.9,
         suggested_dt: 0.5 * bound,
+        integrator: scheme,
     };
     (World::new(p, walls, law, settings), bound)
 }
 
 /// True when the oscillation of [`pressed_disk`] at `dt_over_bound` grows tenfold within
 /// 20 000 steps.
-pub fn grows(k: f64, zeta: f64, dt_over_bound: f64) -> bool {
-    let (mut w, _) = pressed_disk(k, zeta, dt_over_bound);
+pub fn grows(k: f64, zeta: f64, dt_over_bound: f64, scheme: Integrator) -> bool {
+    let (mut w, _) = pressed_disk(k, zeta, dt_over_bound, scheme);
     let x0 = w.particles.pos[0].x.abs();
     for _ in 0..20_000 {
         if w.step().is_err() {
@@ -60,10 +62,15 @@ pub fn grows(k: f64, zeta: f64, dt_over_bound: f64) -> bool {
 
 /// The measured stability limit Δt_max / bound of the pressed-disk oscillation, by bisection
 /// to 0.1 % (a set `stop` ends it early).
-pub fn measured_limit(k: f64, zeta: f64, stop: &AtomicBool) -> Result<f64, Interrupted> {
+pub fn measured_limit(
+    k: f64,
+    zeta: f64,
+    scheme: Integrator,
+    stop: &AtomicBool,
+) -> Result<f64, Interrupted> {
     let (mut lo, mut hi) = (0.5, 1.5);
     assert!(
-        !grows(k, zeta, lo) && grows(k, zeta, hi),
+        !grows(k, zeta, lo, scheme) && grows(k, zeta, hi, scheme),
         "the limit lies in [0.5, 1.5] of the bound"
     );
     while hi - lo > 1e-3 {
@@ -71,7 +78,7 @@ pub fn measured_limit(k: f64, zeta: f64, stop: &AtomicBool) -> Result<f64, Inter
             return Err(Interrupted);
         }
         let mid = 0.5 * (lo + hi);
-        if grows(k, zeta, mid) {
+        if grows(k, zeta, mid, scheme) {
             hi = mid;
         } else {
             lo = mid;
@@ -126,34 +133,59 @@ pub struct SceneResult {
     pub warning: Option<String>,
 }
 
-/// The stability suite's scenes with the outcome each must have.
-pub const SUITE: [(&str, &str); 13] = [
-    ("dt-0.5.toml", "stable"),
+/// The stability suite's scenes with the outcome each must have under velocity Verlet and
+/// under the predicted scheme (the same file with `integrator = "predicted"`).
+pub const SUITE: [(&str, &str, &str); 13] = [
+    // At 3 steps per contact the predicted scheme's located touch (at 0.46 of a step here)
+    // carries the energy 26 % over mid-contact (exit speed 1.6 % low): the run-time energy
+    // check stops it. Its integration is stable (the pressed disk's limit is its bound);
+    // at 10 steps per contact and finer its restitution error is 1000× below Verlet's.
+    ("dt-0.5.toml", "stable", "stopped"),
     // Stable integration (the pressed-disk limit is at 1.0), but the energy error within one
     // contact exceeds the run-time check's 5 %: stopped as inaccurate.
-    ("dt-0.9.toml", "stopped"),
-    ("dt-1.0.toml", "refused"),
-    ("dt-1.1.toml", "refused"),
-    ("stiff-k2-1e8.toml", "stable"),
-    ("soft-k1-0.05.toml", "stable"),
-    ("sticky-kc-5.toml", "stable"),
-    ("radius-1-10.toml", "stable"),
-    ("impact-10ms.toml", "stable"),
-    ("pressure-1e4.toml", "stopped"),
-    ("undamped-1e6.toml", "stable"),
-    ("mu-10.toml", "stable"),
-    ("dense-dt-0.9.toml", "stopped"),
+    ("dt-0.9.toml", "stopped", "stopped"),
+    ("dt-1.0.toml", "refused", "refused"),
+    ("dt-1.1.toml", "refused", "refused"),
+    ("stiff-k2-1e8.toml", "stable", "stable"),
+    ("soft-k1-0.05.toml", "stable", "stable"),
+    ("sticky-kc-5.toml", "stable", "stable"),
+    ("radius-1-10.toml", "stable", "stable"),
+    ("impact-10ms.toml", "stable", "stable"),
+    ("pressure-1e4.toml", "stopped", "stopped"),
+    ("undamped-1e6.toml", "stable", "stable"),
+    ("mu-10.toml", "stable", "stable"),
+    // A packing at 0.9 of the two-disk bound: velocity Verlet's energy error grows past the
+    // check; the predicted scheme's stays below it for the whole run (measured, not derived).
+    ("dense-dt-0.9.toml", "stopped", "stable"),
 ];
 
 /// Runs one scene: checked as `dem check` does, then stepped with the run-time checks of
 /// `dem run` (energy growth beyond 5 %, overlaps beyond `max_overlap`); a set `stop` ends it
 /// early.
 pub fn run_scene(path: &std::path::Path, stop: &AtomicBool) -> Result<SceneResult, Interrupted> {
+    run_scene_with(path, None, stop)
+}
+
+/// [`run_scene`] with the scene's `[simulation] integrator` set to `scheme` (as the scene
+/// says when `None`): the same file, checked and run under the other scheme.
+pub fn run_scene_with(
+    path: &std::path::Path,
+    scheme: Option<Integrator>,
+    stop: &AtomicBool,
+) -> Result<SceneResult, Interrupted> {
     let file = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let s = match crate::io::scenario::Scenario::load(path) {
+    let loaded = match scheme {
+        None => crate::io::scenario::Scenario::load(path),
+        Some(scheme) => {
+            let text = std::fs::read_to_string(path).unwrap_or_default();
+            let line = format!("[simulation]\nintegrator = \"{}\"", scheme.name());
+            crate::io::scenario::Scenario::from_text(path, &text.replacen("[simulation]", &line, 1))
+        }
+    };
+    let s = match loaded {
         Ok(s) => s,
         Err(e) => {
             return Ok(SceneResult {

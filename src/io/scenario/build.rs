@@ -1,6 +1,7 @@
 //! A parsed scenario checked and assembled: the law, the particles and walls, the time step and
 //! its bound, the step counts, the recording; every derived number finite, or refused.
 
+use crate::model::timestep::Integrator;
 use glam::DVec2;
 
 use crate::engine::neighbours;
@@ -14,9 +15,11 @@ use super::parse::join;
 use super::*;
 
 impl Ctx {
-    pub(super) fn build(self, spec: ScenarioSpec) -> Res<Scenario> {
-        let law = self.contact_law(&spec.contact)?;
+    pub(super) fn build(mut self, spec: ScenarioSpec) -> Res<Scenario> {
         let sim = &spec.simulation;
+        self.integrator = self.integrator(sim.integrator.as_deref())?;
+        let integrator = self.integrator;
+        let law = self.contact_law(&spec.contact)?;
         let max_overlap = sim.max_overlap.unwrap_or(DEFAULT_MAX_OVERLAP);
         if !(max_overlap > 0.0 && max_overlap <= 1.0) {
             return Err(self.err(
@@ -49,12 +52,12 @@ impl Ctx {
         let collision_time = timestep::linear_collision(k, gamma, m12_min)
             .map(|(tc, _)| tc)
             .unwrap_or(std::f64::consts::PI * (m12_min / k).sqrt());
-        let mut dt_critical = timestep::critical_dt(k, gamma, m12_min);
+        let mut dt_critical = integrator.critical_dt(k, gamma, m12_min);
         // Which spring sets the bound, for the message (the normal one unless kt, γt bind).
         let mut bound_by = format!("the normal spring k = {k:.4e} N/m with γn = {gamma:e} kg/s");
         let mut bound_field = "contact";
         if let Some(f) = law.friction.filter(|f| f.kt > 0.0) {
-            let tangential = timestep::critical_dt(
+            let tangential = integrator.critical_dt(
                 f.kt,
                 f.gamma_t,
                 timestep::tangential_effective_mass(m12_min),
@@ -94,7 +97,7 @@ impl Ctx {
         if dt >= dt_critical {
             let zeta = timestep::damping_ratio(k, gamma, m12_min);
             let overdamped = match zeta > 1.0 {
-                true => format!("; the dashpot sets this bound (damping ratio ζ = {}): lowering gamma_n to critical damping, {} kg/s, allows {} s", short(zeta), short(2.0 * (k * m12_min).sqrt()), short(timestep::critical_dt(k, 2.0 * (k * m12_min).sqrt(), m12_min))),
+                true => format!("; the dashpot sets this bound (damping ratio ζ = {}): lowering gamma_n to critical damping, {} kg/s, allows {} s", short(zeta), short(2.0 * (k * m12_min).sqrt()), short(integrator.critical_dt(k, 2.0 * (k * m12_min).sqrt(), m12_min))),
                 false => String::new(),
             };
             let fix = if dt_auto {
@@ -117,7 +120,11 @@ impl Ctx {
                 if dt_auto { bound_field } else { "simulation.dt" },
                 format!(
                     "dt = {dt:.4e} s is beyond the stability bound {dt_critical:.4e} s set by {bound_by} \
-                     on the smallest pair mass {m12_min:.4e} kg (ω·dt must stay below 2(√(1+ζ²) − ζ))"
+                     on the smallest pair mass {m12_min:.4e} kg (ω·dt must stay below {})",
+                    match integrator {
+                        Integrator::VelocityVerlet => "2(√(1+ζ²) − ζ)",
+                        Integrator::Predicted => "2(√(1+4ζ²) − 2ζ) with integrator = \"predicted\"",
+                    }
                 ),
                 fix,
             ));
@@ -286,6 +293,7 @@ impl Ctx {
             skin,
             max_overlap,
             suggested_dt: collision_time / AUTO_DT_DIVISOR,
+            integrator,
         };
         Ok(Scenario {
             path: self.file.clone(),
@@ -305,8 +313,26 @@ impl Ctx {
         })
     }
 
+    /// The scheme named by `simulation.integrator` (velocity Verlet when absent).
+    fn integrator(&self, name: Option<&str>) -> Res<Integrator> {
+        let Some(name) = name else {
+            return Ok(Integrator::VelocityVerlet);
+        };
+        Integrator::from_name(name).ok_or_else(|| {
+            self.err(
+                "simulation.integrator",
+                format!("integrator = \"{name}\" is not a scheme dem has"),
+                format!(
+                    "write integrator = \"{}\" (the default: dashpots on the half-step velocity) or \"{}\" (second order with dashpots)",
+                    Integrator::NAMES[0],
+                    Integrator::NAMES[1]
+                ),
+            )
+        })
+    }
+
     /// A stress-controlled wall's damping γ on a wall of `mass`, integrated explicitly: stable
-    /// for γ Δt/m_w < 2. `(wall, heavier)` name the wall and what to make heavier in the messages.
+    /// for γ Δt/m_w below the scheme's limit (2 for velocity Verlet, 1 for the predicted one). `(wall, heavier)` name the wall and what to make heavier in the messages.
     pub(super) fn explicit_damping(
         &self,
         field: &str,
@@ -316,13 +342,14 @@ impl Ctx {
         dt: f64,
     ) -> Res<()> {
         let c = damping * dt / mass;
-        if c < 2.0 {
+        let limit = self.integrator.damping_limit();
+        if c < limit {
             return Ok(());
         }
         Err(self.err(
             field,
-            format!("{wall}damping·dt/mass = {damping:e}·{dt:.4e}/{mass:e} = {} ≥ 2: its explicit damping is unstable", ratio(c)),
-            format!("make {heavier} ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", damping * dt, 2.0 * mass / dt),
+            format!("{wall}damping·dt/mass = {damping:e}·{dt:.4e}/{mass:e} = {} ≥ {limit} (the bound of integrator = \"{}\"): its explicit damping is unstable", ratio(c), self.integrator.name()),
+            format!("make {heavier} ≥ {:.2e} kg) or the damping lighter (≤ {:.2e} kg/s)", damping * dt / limit, limit * mass / dt),
         ))
     }
 
@@ -371,15 +398,16 @@ impl Ctx {
             let speed = b.closing_speed_at(p);
             let damping = b.stage_damping(p, particle_area);
             let c = damping * dt / m;
-            if c >= 2.0 {
+            let limit = self.integrator.damping_limit();
+            if c >= limit {
                 return Err(self.err(
                     "biaxial.preparation_speed",
-                    format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (p = {} N/m, speed {} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ 2)", short(p), short(speed), ratio(c)),
+                    format!("the preparation's wall damping p·L/speed = {damping:.3e} kg/s (p = {} N/m, speed {} m/s) on walls of {m:e} kg is unstable at dt = {dt:.4e} s (damping·dt/mass = {} ≥ {limit})", short(p), short(speed), ratio(c)),
                     format!(
                         "raise biaxial.{} to at least {} kg or preparation_speed to at least {} m/s",
                         if b.preparation_wall_mass.is_some() { "preparation_wall_mass" } else { "wall_mass" },
-                        short(m * c / 1.9),
-                        short(speed * c / 1.9)
+                        short(m * c / (0.95 * limit)),
+                        short(speed * c / (0.95 * limit))
                     ),
                 ));
             }

@@ -111,6 +111,7 @@ impl Scenario {
         let cx = Ctx {
             file: path.as_ref().to_path_buf(),
             text: text.to_string(),
+            integrator: Default::default(),
         };
         let spec: ScenarioSpec = toml::from_str(text).map_err(|e| cx.parse_error(&e))?;
         cx.build(spec)
@@ -121,6 +122,7 @@ impl Scenario {
         let cx = Ctx {
             file: path.as_ref().to_path_buf(),
             text: text.to_string(),
+            integrator: Default::default(),
         };
         cx.build(spec)
     }
@@ -141,6 +143,8 @@ impl Scenario {
 struct Ctx {
     file: PathBuf,
     text: String,
+    /// The scenario's integration scheme (read first: the stability checks depend on it).
+    integrator: crate::model::timestep::Integrator,
 }
 
 impl Ctx {

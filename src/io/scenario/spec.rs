@@ -263,6 +263,9 @@ pub struct SimulationSpec {
     /// Verlet skin, m: larger means fewer neighbour-list rebuilds but more candidate pairs.
     /// Default 0.3 × the smallest radius.
     pub skin: Option<f64>,
+    /// The time integration scheme: `"velocity-verlet"` (default) or `"predicted"` (second
+    /// order with dashpots, switches located inside the step; a lower stability bound).
+    pub integrator: Option<String>,
 }
 
 /// A time step: a number of seconds or the keyword `"auto"`.

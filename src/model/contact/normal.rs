@@ -65,6 +65,16 @@ pub trait NormalLaw: Sync + Send {
         lane_by_lane(self, delta, vn, a12, delta_max)
     }
 
+    /// The kink of the hysteretic force f^hys(δ) that a contact crosses when its overlap goes
+    /// from `d0` to `d1` (both > 0) in one step with history `delta_max` at the start: (s, f_k),
+    /// the fraction of the step at the crossing (δ taken linear in t) and f^hys there, N. `None`
+    /// when the step stays on one branch (the default: laws without branches). The predicted
+    /// scheme ([`crate::engine::predicted`]) integrates the step's impulse piecewise around it.
+    #[inline(always)]
+    fn kink(&self, _d0: f64, _d1: f64, _a12: f64, _delta_max: f64) -> Option<(f64, f64)> {
+        None
+    }
+
     /// Recoverable elastic energy stored in a contact at overlap `delta` with history
     /// `delta_max`, J. Used for energy bookkeeping and blow-up detection, not in the step.
     fn elastic_energy(&self, delta: f64, delta_max: f64, a12: f64) -> f64;
@@ -321,6 +331,41 @@ impl NormalLaw for LudingNormal {
         *delta_max = repulsive.select(dmax, self.adhesive_ratio * delta);
         let f_hys = repulsive.select(f, f_adhesive);
         (f_hys + self.gamma * vn, self.kc * delta)
+    }
+
+    /// The two switches a monotone step can cross (a turning point of δ inside a step is not a
+    /// kink in time, dδ/dt = 0 there; the predicted scheme walks the history through it):
+    /// * reloading on the k2 line reaches the loading line k1 δ at δ = δmax (not at δ*max,
+    ///   where the law goes on elastically);
+    /// * unloading on the k2 line meets the adhesive limit −kc δ at δ_k = k2 δ0/(k2 + kc),
+    ///   the overlap of the most attractive force −kc δ_k (with kc = 0: the zero-force overlap
+    ///   δ0, where the force reaches zero).
+    ///
+    /// A contact already on the branch the step ends on gives s = 0 up to rounding and no kink:
+    /// only crossings more than 1e-9 of a step inside count.
+    #[inline(always)]
+    fn kink(&self, d0: f64, d1: f64, a12: f64, delta_max: f64) -> Option<(f64, f64)> {
+        const INSIDE: f64 = 1e-9;
+        let delta_star = self.delta_star(a12);
+        if d1 > d0 {
+            if !(d0 < delta_max && delta_max < d1 && delta_max < delta_star) {
+                return None;
+            }
+            let s = (delta_max - d0) / (d1 - d0);
+            let mut m = delta_max;
+            return (s > INSIDE).then(|| (s, self.hysteretic(delta_max, a12, &mut m)));
+        }
+        if !(d1 < d0) {
+            return None;
+        }
+        let k2 = self.k2_of(delta_max, delta_star);
+        let delta0 = (1.0 - self.k1 / k2) * delta_max;
+        let dk = k2 * delta0 / (k2 + self.kc);
+        if !(d1 < dk && dk < d0) {
+            return None;
+        }
+        let s = (d0 - dk) / (d0 - d1);
+        (s > INSIDE).then(|| (s, -self.kc * dk))
     }
 
     /// The energy of the spring the contact currently sits on: the k2 line through δ0 with
