@@ -21,6 +21,7 @@ output_interval = 4e-4
 gravity = [0.0, 0.0]
 max_overlap = 0.3
 skin = 1.5e-4
+integrator = "velocity-verlet"
 [contact]
 law = "luding"
 k1 = 5e4
@@ -130,6 +131,7 @@ fn mutated(spec: &Value, path: &str) -> Value {
         "particles.generate.radius" => *get_mut(&mut v, path) = json!([0.5e-3, 1.4e-3]),
         "particles.generate.region" => *get_mut(&mut v, path) = json!([0.0, 0.0, 0.021, 0.021]),
         "simulation.dt" => *get_mut(&mut v, path) = json!(1.6e-7),
+        "simulation.integrator" => *get_mut(&mut v, path) = json!("predicted"),
         "biaxial.final_strain" => *get_mut(&mut v, path) = json!(0.12),
         _ => {
             let x = get_mut(&mut v, path);
@@ -219,6 +221,7 @@ fn every_scenario_field_changes_the_preparation_key_or_provably_does_not_change_
         "simulation.dt",
         "simulation.skin",
         "simulation.max_overlap",
+        "simulation.integrator",
         "contact.k1",
         "contact.k2",
         "contact.phi_f",

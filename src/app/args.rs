@@ -133,6 +133,9 @@ pub enum Command {
         /// Contact laws (comma separated).
         #[arg(long, value_delimiter = ',', default_value = "luding-friction")]
         law: Vec<BenchLaw>,
+        /// Integration schemes (comma separated): each case is timed under each.
+        #[arg(long, value_delimiter = ',', default_value = "velocity-verlet")]
+        integrator: Vec<crate::model::timestep::Integrator>,
         /// Also time each case recording a frame every STEPS steps to a scratch .rrd, and print
         /// the cost of recording.
         #[arg(long, value_name = "STEPS", value_parser = at_least_one::<u64>)]

@@ -6,6 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use crate::engine::fast::{encoding::Encoding, Kernels};
 use crate::experiments::bench::{self, BenchLaw};
+use crate::model::timestep::Integrator;
 
 use super::interrupt::install_ctrlc;
 use super::pool::thread_pool;
@@ -16,7 +17,7 @@ pub(crate) fn bench(
     n: &[usize],
     threads: &[usize],
     steps: u64,
-    law: &[BenchLaw],
+    law: (&[BenchLaw], &[Integrator]),
     record_every: Option<u64>,
     repeat: usize,
     pair_loop: Option<super::args::PairLoop>,
@@ -51,15 +52,16 @@ fn run_bench(
     ns: &[usize],
     threads: &[usize],
     steps: u64,
-    laws: &[BenchLaw],
+    (laws, schemes): (&[BenchLaw], &[Integrator]),
     record_every: Option<u64>,
     repeat: usize,
     kernels: Kernels,
     stop: &AtomicBool,
 ) -> anyhow::Result<()> {
     println!(
-        "{:<26} {:>9} {:>7} {:>8} {:>12} {:>8} {:>10} {:>8} {:>14} {:>8}{}",
+        "{:<26} {:<15} {:>9} {:>7} {:>8} {:>12} {:>8} {:>10} {:>8} {:>14} {:>8}{}",
         "law",
+        "integrator",
         "N",
         "threads",
         "steps",
@@ -75,7 +77,10 @@ fn run_bench(
             ""
         }
     );
-    for &law in laws {
+    for (&law, &scheme) in laws
+        .iter()
+        .flat_map(|l| schemes.iter().map(move |s| (l, s)))
+    {
         for &n in ns {
             // Keep each measurement to roughly 2·10⁸ particle-steps at most.
             let steps = steps.min((2e8 / n as f64) as u64).max(100);
@@ -85,6 +90,7 @@ fn run_bench(
                     let before = resident_bytes();
                     let mut world = bench::bench_world_until(n, law, stop)?;
                     world.kernels = kernels;
+                    world.settings.integrator = scheme;
                     let timing = bench::time_steps_repeated(
                         &mut world,
                         steps,
@@ -110,8 +116,9 @@ fn run_bench(
                     None => String::new(),
                 };
                 println!(
-                    "{:<26} {:>9} {:>7} {:>8} {:>12.1} {:>8.1} {:>10.2} {:>8} {:>14.0} {:>8.0}{recorded}",
+                    "{:<26} {:<15} {:>9} {:>7} {:>8} {:>12.1} {:>8.1} {:>10.2} {:>8} {:>14.0} {:>8.0}{recorded}",
                     format!("{law:?}"),
+                    scheme.name(),
                     timing.particles,
                     timing.threads,
                     timing.steps,

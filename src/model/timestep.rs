@@ -88,7 +88,17 @@ pub fn simulate_collision(law: &NormalModel, m12: f64, a12: f64, v0: f64) -> (f6
 ///   linear interpolation of δ, the step's impulse integrated piecewise around them
 ///   ([`crate::engine::predicted`]). Second order with dashpots; its stability bound is lower
 ///   (see [`Integrator::critical_dt`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Integrator {
     /// Velocity Verlet, dashpots on the half-step velocity.
