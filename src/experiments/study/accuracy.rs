@@ -360,8 +360,15 @@ pub struct BiaxialPoint {
     pub run_time: f64,
 }
 
+/// The preparation's wall mass of a biaxial scenario, kg.
+fn spec_mass(s: &crate::io::scenario::Scenario) -> f64 {
+    s.spec.biaxial.as_ref().map_or(1.0, |b| b.preparation_mass())
+}
+
 /// Runs the loading of `base` (its preparation shared by every case, made once at the base
-/// time step) for each `(dt, period)`; the first case is the reference.
+/// time step) for each `(dt, period, scheme)`; the first case is the reference. A case the
+/// scenario check refuses (a Δt beyond the scheme's bound) is left out, with its reason on
+/// stderr.
 pub fn biaxial_cases(
     base: &crate::io::scenario::Scenario,
     cases: &[(f64, f64, Integrator)],
@@ -388,8 +395,23 @@ pub fn biaxial_cases(
             })
             .collect::<Vec<_>>()
             .join("\n");
-        let case = crate::io::scenario::Scenario::from_text(&base.path, &text)
-            .map_err(|e| anyhow::anyhow!("study case dt = {dt:e}, T = {period}: {e}"))?;
+        // The case reuses the base preparation (made at the base Δt): its preparation walls are
+        // made heavier in proportion to Δt so that their damping check, which a case's larger Δt
+        // would fail, reads the base's damping·Δt/mass (the preparation itself is not rerun).
+        let prep_mass = spec_mass(base) * (dt / base.dt).max(1.0);
+        let text = text.replacen(
+            "[biaxial]",
+            &format!("[biaxial]\npreparation_wall_mass = {prep_mass:e}"),
+            1,
+        );
+        let case = match crate::io::scenario::Scenario::from_text(&base.path, &text) {
+            Ok(case) => case,
+            // A Δt beyond what the scheme allows is a result of the study, not its failure.
+            Err(e) => {
+                eprintln!("study case dt = {dt:e}, T = {period}, {}: refused: {e}", scheme.name());
+                continue;
+            }
+        };
         // The case's preparation is the base one, stepped from here on with the case's dt.
         let mut w = prepared.clone();
         w.set_dt(dt);
