@@ -362,7 +362,10 @@ pub struct BiaxialPoint {
 
 /// The preparation's wall mass of a biaxial scenario, kg.
 fn spec_mass(s: &crate::io::scenario::Scenario) -> f64 {
-    s.spec.biaxial.as_ref().map_or(1.0, |b| b.preparation_mass())
+    s.spec
+        .biaxial
+        .as_ref()
+        .map_or(1.0, |b| b.preparation_mass())
 }
 
 /// Runs the loading of `base` (its preparation shared by every case, made once at the base
@@ -408,7 +411,10 @@ pub fn biaxial_cases(
             Ok(case) => case,
             // A Δt beyond what the scheme allows is a result of the study, not its failure.
             Err(e) => {
-                eprintln!("study case dt = {dt:e}, T = {period}, {}: refused: {e}", scheme.name());
+                eprintln!(
+                    "study case dt = {dt:e}, T = {period}, {}: refused: {e}",
+                    scheme.name()
+                );
                 continue;
             }
         };

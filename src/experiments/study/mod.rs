@@ -2,6 +2,7 @@
 //! ([`accuracy`]) and the stability of stiff and extreme scenes ([`stability`]).
 
 pub mod accuracy;
+pub mod biaxial_dt;
 pub mod stability;
 
 use std::fmt::Write as _;
@@ -87,14 +88,10 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     // Δt (reference 8 T).
     let dts = [0.5 * dt0, dt0, 2.0 * dt0, 4.0 * dt0, 8.0 * dt0, 16.0 * dt0];
     let periods = [8.0 * t0, 4.0 * t0, 2.0 * t0, t0, 0.5 * t0, 0.25 * t0];
-    // Both schemes against Δt, each block relative to velocity Verlet's finest run.
+    // Both schemes against Δt over an ensemble of packings, paired with velocity Verlet's
+    // finest run on each.
     let (vv, pr) = (Integrator::VelocityVerlet, Integrator::Predicted);
-    let mut dt_cases: Vec<_> = dts.iter().map(|&d| (d, 4.0 * t0, vv)).collect();
-    dt_cases.extend(dts.iter().map(|&d| (d, 4.0 * t0, pr)));
-    let by_dt_all = accuracy::biaxial_cases(&base, &dt_cases, &out.join("biaxial-dt"), stop)?;
-    let (by_dt, by_dt_p) = by_dt_all.split_at(dts.len());
-    let mut by_dt_p = by_dt_p.to_vec();
-    by_dt_p.insert(0, by_dt[0].clone());
+    let (dt_rows, dt_runs) = biaxial_dt::run(&base, &dts, 4.0 * t0, &out.join("biaxial-dt"), stop)?;
     let by_t = accuracy::biaxial_cases(
         &base,
         &periods.map(|t| (dt0, t, vv)),
@@ -103,19 +100,53 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     )?;
     std::fs::write(
         out.join("biaxial.json"),
-        serde_json::to_string_pretty(&(&by_dt_all, &by_t))?,
+        serde_json::to_string_pretty(&(&dt_rows, &dt_runs, &by_t))?,
     )?;
-    let by_dt = by_dt.to_vec();
     let mut md = String::new();
+    writeln!(md, "Biaxial test ({}).\n", STUDY_BIAXIAL)?;
     writeln!(
         md,
-        "Biaxial test ({}), relative to the first row of each block:\n",
-        STUDY_BIAXIAL
+        "Against Δt at T = {:.2} s, both schemes, {} packings (seeds {:?}); each change is the mean over the packings of the run against velocity Verlet's Δt = {:.1e} s on the same packing, ± 2 standard errors:\n",
+        4.0 * t0,
+        biaxial_dt::SEEDS.len(),
+        biaxial_dt::SEEDS,
+        dts[0]
+    )?;
+    writeln!(
+        md,
+        "| scheme | Δt (s) | runs | mean peak q (N/m) | Δ peak | Δφ_peak (°) | run time (s) |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|")?;
+    for r in &dt_rows {
+        writeln!(
+            md,
+            "| {} | {:.1e} | {} | {:.2} | {:+.2} ± {:.2} % | {:+.2} ± {:.2} | {:.1} |",
+            r.scheme,
+            r.dt,
+            r.runs,
+            r.peak,
+            100.0 * r.change.0,
+            200.0 * r.change.1,
+            r.angle_change.0,
+            2.0 * r.angle_change.1,
+            r.run_time
+        )?;
+    }
+    for scheme in [vv, pr] {
+        match biaxial_dt::largest_within(&dt_rows, scheme, 0.01) {
+            Some(dt) => writeln!(md, "\nThe largest Δt whose peak is within 1 % (its 95 % interval and every finer Δt's), {}: {dt:.1e} s", scheme.name())?,
+            None => writeln!(md, "\nNo Δt of {} has its peak's 95 % interval within 1 %", scheme.name())?,
+        }
+    }
+    writeln!(
+        md,
+        "\nAgainst the loading period T at Δt = {:.1e} s, velocity Verlet, one packing:\n",
+        dt0
     )?;
     writeln!(md, "| scheme | Δt (s) | T (s) | I | peak q (N/m) | Δ peak | φ_peak (°) | Δφ (°) | critical q (N/m) | Δ critical | run time (s) |")?;
     writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|")?;
     let mut curves = Vec::new();
-    for (block, pts) in [("Δt", &by_dt), ("Δt, predicted", &by_dt_p), ("T", &by_t)] {
+    for (block, pts) in [("T", &by_t)] {
         let r = &pts[0];
         let mut peak = Vec::new();
         let mut angle = Vec::new();
@@ -136,35 +167,35 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
         }
         curves.push((block, peak, angle));
     }
-    for scheme in [vv, pr] {
-        // The largest Δt of the scheme's block whose peak is within 1 % of the reference (and
-        // every finer one too).
-        let mut best = None;
-        for p in if scheme == vv {
-            &by_dt[1..]
-        } else {
-            &by_dt_p[1..]
-        } {
-            let dq = (p.peak_deviator - by_dt[0].peak_deviator) / by_dt[0].peak_deviator;
-            if dq.abs() > 0.01 {
-                break;
-            }
-            best = Some(p.dt);
-        }
-        match best {
-            Some(dt) => writeln!(
-                md,
-                "\nThe largest Δt with the peak within 1 %, {}: {dt:.1e} s",
-                scheme.name()
-            )?,
-            None => writeln!(
-                md,
-                "\nNo Δt of the block keeps the peak within 1 %, {}",
-                scheme.name()
-            )?,
-        }
-    }
     let mut merged: Vec<(&str, Vec<(String, Vec<(f64, f64)>)>)> = Vec::new();
+    let series_of = |scheme: Integrator, f: fn(&biaxial_dt::DtRow) -> f64| -> Vec<(f64, f64)> {
+        dt_rows
+            .iter()
+            .filter(|r| r.scheme == scheme.name() && r.dt != dts[0])
+            .map(|r| (r.dt, f(r).max(1e-6)))
+            .collect()
+    };
+    merged.push((
+        "Δt",
+        vec![
+            (
+                "|mean Δ peak|, velocity Verlet".into(),
+                series_of(vv, |r| r.change.0.abs()),
+            ),
+            (
+                "|mean Δ peak|, predicted".into(),
+                series_of(pr, |r| r.change.0.abs()),
+            ),
+            (
+                "2 SE, velocity Verlet".into(),
+                series_of(vv, |r| 2.0 * r.change.1),
+            ),
+            (
+                "2 SE, predicted".into(),
+                series_of(pr, |r| 2.0 * r.change.1),
+            ),
+        ],
+    ));
     for (block, peak, angle) in curves {
         let named = |what: &str| match block {
             "Δt, predicted" => format!("{what}, predicted"),
