@@ -13,7 +13,12 @@ fi
 a=$1; b=$2; args=${3:-"--n 1950 --threads 1 --repeat 3"}; rounds=${4:-2}
 command -v taskset >/dev/null || { echo "taskset not found (Debian: util-linux)" >&2; exit 2; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-row() { tail -n +2 "$1" | awk '{printf "N=%s %s (%s) | ", $2, $5, $6}'; }
+# The columns by the header's names (builds from before `dem bench` printed the integrator have
+# one column less).
+row() {
+  awk 'NR == 1 { for (i = 1; i <= NF; i++) { if ($i == "N") n = i; if ($i == "ns/(p·step)") s = i; if ($i == "median") m = i } }
+       NR > 1 { printf "N=%s %s (%s) | ", $n, $s, $m }' "$1"
+}
 echo "ns per particle-step, fastest (median); old and new at the same time on cores 0 and 1"
 for k in $(seq "$rounds"); do
   for c in 0 1; do

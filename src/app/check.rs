@@ -162,10 +162,11 @@ pub fn check_report(s: &Scenario) -> String {
     }
     let _ = writeln!(
         r,
-        "time step     dt = {:.4e} s{}; stability bound {:.4e} s (margin ×{:.1}); t_c(k2, smallest pair) / dt = {:.1}",
+        "time step     dt = {:.4e} s{}; stability bound {:.4e} s under integrator = \"{}\" (margin ×{:.1}); t_c(k2, smallest pair) / dt = {:.1}",
         s.dt,
         if s.dt_auto { " (auto = t_c/50)" } else { "" },
         s.dt_critical,
+        s.settings.integrator.name(),
         s.dt_critical / s.dt,
         s.collision_time / s.dt
     );

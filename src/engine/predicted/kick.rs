@@ -12,6 +12,7 @@ use crate::model::particles::Particles;
 /// Returns the largest |v(t + Δt/2)|², m²/s².
 pub fn kick_drift(p: &mut Particles, work: &mut Work, dt: f64, rotation: bool, kicks: u32) -> f64 {
     let n = p.len();
+    debug_assert!(p.torque.len() == n && p.inv_inertia.len() == n);
     let h = 0.5 * dt;
     work.vel.resize(n, DVec2::ZERO);
     work.omega.resize(n, 0.0);
@@ -48,19 +49,37 @@ pub fn kick_drift(p: &mut Particles, work: &mut Work, dt: f64, rotation: bool, k
             .reduce(|| 0.0, f64::max)
     };
     // Rotation: without friction there are no torques, ω̃ = ω.
-    for k in 0..n {
+    let spin = |((((w, a), t), ii), pw): ((((&mut f64, &mut f64), &mut f64), &f64), &mut f64)| {
         if rotation {
-            let dw = p.torque[k] * p.inv_inertia[k] * h;
+            let dw = *t * ii * h;
             if kicks == 2 {
-                p.omega[k] += dw;
+                *w += dw;
             }
-            p.omega[k] += dw;
-            work.omega[k] = p.omega[k] + dw;
-            p.torque[k] = 0.0;
+            *w += dw;
+            *pw = *w + dw;
+            *t = 0.0;
         } else {
-            work.omega[k] = p.omega[k];
+            *pw = *w;
         }
-        p.angle[k] += p.omega[k] * dt;
+        *a += *w * dt;
+    };
+    if rayon::current_num_threads() == 1 {
+        p.omega
+            .iter_mut()
+            .zip(p.angle.iter_mut())
+            .zip(p.torque.iter_mut())
+            .zip(&p.inv_inertia)
+            .zip(work.omega.iter_mut())
+            .for_each(spin);
+    } else {
+        p.omega
+            .par_iter_mut()
+            .zip(p.angle.par_iter_mut())
+            .zip(p.torque.par_iter_mut())
+            .zip(p.inv_inertia.par_iter())
+            .zip(work.omega.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .for_each(spin);
     }
     max_speed2
 }

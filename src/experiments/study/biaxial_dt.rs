@@ -124,15 +124,28 @@ pub fn run(
     Ok((rows, all))
 }
 
-/// The largest Δt of `scheme` whose rows, and every finer one's, are within `tolerance`
-/// ([`DtRow::within`]); `None` when the finest is not.
+/// The largest Δt of `scheme`, beyond velocity Verlet's finest (the reference), whose row and
+/// every finer one's are within `tolerance` ([`DtRow::within`]); `None` when the first is not.
 pub fn largest_within(rows: &[DtRow], scheme: Integrator, tolerance: f64) -> Option<f64> {
     let mut best = None;
+    let reference = rows.first().map(|r| (r.scheme, r.dt));
     for r in rows.iter().filter(|r| r.scheme == scheme.name()) {
+        if Some((r.scheme, r.dt)) == reference {
+            continue;
+        }
         if !r.within(tolerance) {
             break;
         }
         best = Some(r.dt);
     }
     best
+}
+
+/// The narrowest 95 % interval (2 SE) of the peak's change among `scheme`'s rows beyond the
+/// reference, relative.
+pub fn narrowest_interval(rows: &[DtRow], scheme: Integrator) -> f64 {
+    rows.iter()
+        .filter(|r| r.scheme == scheme.name() && r.change.1 > 0.0)
+        .map(|r| 2.0 * r.change.1)
+        .fold(f64::INFINITY, f64::min)
 }

@@ -135,7 +135,17 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     for scheme in [vv, pr] {
         match biaxial_dt::largest_within(&dt_rows, scheme, 0.01) {
             Some(dt) => writeln!(md, "\nThe largest Δt whose peak is within 1 % (its 95 % interval and every finer Δt's), {}: {dt:.1e} s", scheme.name())?,
-            None => writeln!(md, "\nNo Δt of {} has its peak's 95 % interval within 1 %", scheme.name())?,
+            None => writeln!(
+                md,
+                "\n{}: no Δt is shown within 1 %: the 95 % intervals of {} packings are ±{:.1} % and wider, so a 1 % change of the peak is not resolved (it would take about {} packings)",
+                scheme.name(),
+                biaxial_dt::SEEDS.len(),
+                100.0 * biaxial_dt::narrowest_interval(&dt_rows, scheme),
+                // The interval shrinks as 1/√n: n for ±0.5 %, half the tolerance.
+                ((biaxial_dt::narrowest_interval(&dt_rows, scheme) / 0.005).powi(2)
+                    * biaxial_dt::SEEDS.len() as f64)
+                    .ceil()
+            )?,
         }
     }
     writeln!(

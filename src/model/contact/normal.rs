@@ -169,6 +169,8 @@ pub struct LudingNormal {
     plastic_fraction: f64,
     /// (k̂2 + kc)/(k̂2 − k1): δmax/δ on the adhesive branch with constant k2. Derived.
     adhesive_ratio: f64,
+    /// (k̂2 − k1)/(k̂2 + kc): δ/δmax where unloading meets the adhesive limit. Derived.
+    inverse_adhesive_ratio: f64,
 }
 
 /// The parameters of [`LudingNormal`] as stored (restart files): the derived constants are
@@ -217,6 +219,7 @@ impl LudingNormal {
             dstar_per_a12,
             plastic_fraction: 1.0 - k1 / k2,
             adhesive_ratio: (k2 + kc) / (k2 - k1),
+            inverse_adhesive_ratio: (k2 - k1) / (k2 + kc),
         }
     }
 
@@ -358,9 +361,14 @@ impl NormalLaw for LudingNormal {
         if !(d1 < d0) {
             return None;
         }
-        let k2 = self.k2_of(delta_max, delta_star);
-        let delta0 = (1.0 - self.k1 / k2) * delta_max;
-        let dk = k2 * delta0 / (k2 + self.kc);
+        // δ_k = k2 δ0/(k2 + kc), δ0 = (1 − k1/k2) δmax: with the constant k2 that is
+        // δmax/adhesive_ratio (no division per contact).
+        let dk = if self.phi_f.is_none() || delta_max >= delta_star {
+            delta_max * self.inverse_adhesive_ratio
+        } else {
+            let k2 = self.k2_of(delta_max, delta_star);
+            k2 * (1.0 - self.k1 / k2) * delta_max / (k2 + self.kc)
+        };
         if !(d1 < dk && dk < d0) {
             return None;
         }
