@@ -20,8 +20,8 @@ pub fn run_accuracy(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     let _claim = crate::io::output::claim(out, crate::io::output::Start::Overwrite)?;
     let curves = accuracy::analytic(&accuracy::RESOLUTIONS, stop)?;
     let mut md = String::new();
-    writeln!(md, "| quantity | exact | observed order | error at 10 / 40 / 160 / 640 steps per contact | run time at 40 / 640 |")?;
-    writeln!(md, "|---|---|---|---|---|")?;
+    writeln!(md, "| quantity | scheme | exact | observed order | error at 10 / 40 / 160 / 640 steps per contact | run time at 40 / 640 |")?;
+    writeln!(md, "|---|---|---|---|---|---|")?;
     for c in &curves {
         let at = |n: f64| c.points.iter().find(|p| p.steps_per_time == n);
         let err = [10.0, 40.0, 160.0, 640.0]
@@ -32,8 +32,8 @@ pub fn run_accuracy(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
             .join(" / ");
         writeln!(
             md,
-            "| {} | {:.6e} | {:.2} | {err} | {time} |",
-            c.name, c.exact, c.order
+            "| {} | {} | {:.6e} | {:.2} | {err} | {time} |",
+            c.name, c.scheme, c.exact, c.order
         )?;
     }
     std::fs::write(
@@ -45,7 +45,7 @@ pub fn run_accuracy(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
             .iter()
             .map(|c| {
                 (
-                    format!("{} (order {:.2})", c.name, c.order),
+                    format!("{}, {} (order {:.2})", c.name, c.scheme, c.order),
                     c.points.iter().map(|p| (f(p), p.error)).collect(),
                 )
             })
