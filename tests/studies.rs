@@ -35,7 +35,7 @@ fn the_predicted_scheme_is_stable_up_to_its_own_lower_bound() {
 }
 
 #[test]
-fn with_the_predicted_scheme_damped_and_cohesive_contacts_converge_at_second_order() {
+fn with_the_predicted_scheme_damped_cohesive_and_viscous_contacts_converge_at_second_order() {
     let res = [20.0, 40.0, 80.0, 160.0];
     let [tc, e] = accuracy::linear_collision(0.1, &res, PR);
     assert!(tc.order > 1.8, "damped t_c: order {}", tc.order);
@@ -43,6 +43,21 @@ fn with_the_predicted_scheme_damped_and_cohesive_contacts_converge_at_second_ord
     let [e, f_min] = accuracy::luding_collision(&res, PR);
     assert!(e.order > 1.8, "Luding e_n: order {}", e.order);
     assert!(f_min.order > 1.8, "Luding f_min: order {}", f_min.order);
+    // Friction's dependence on the slip velocity: a viscous slip decays at second order, where
+    // velocity Verlet's half-step slip is first order.
+    let res = [10.0, 20.0, 40.0, 80.0];
+    let slip = accuracy::viscous_slip(&res, PR);
+    assert!(
+        slip.order > 1.8,
+        "viscous slip, predicted: order {}",
+        slip.order
+    );
+    let slip = accuracy::viscous_slip(&res, VV);
+    assert!(
+        (slip.order - 1.0).abs() < 0.1,
+        "viscous slip, velocity Verlet: order {}",
+        slip.order
+    );
     // At the 40 steps per contact users run, the damped restitution is 13× closer than
     // velocity Verlet's (1.3 % off there).
     let vv = accuracy::linear_collision(0.1, &[40.0], VV)[1].points[0].error;

@@ -8,6 +8,11 @@
 //!   attractive force f_min = −kc k2 δ0/(k2 + kc), δ0 = (1 − k1/k2) δmax, δmax = v0 √(m12/k1);
 //! * slide-to-roll: a disk sliding on a frictional floor ends rolling at 2 v0/3 after
 //!   t* = v0/(3 μ g) (angular momentum about the contact point is conserved).
+//! * viscous slip: a disk resting on a floor slides under a purely viscous tangential force;
+//!   its slip decays exponentially at a rate set by γt, the mass and the inertia.
+//!
+//! Each scene runs under both integration schemes
+//! ([`crate::model::timestep::Integrator`]).
 //!
 //! Contact start and end are located by linear interpolation of the overlap between steps, so
 //! the detection itself does not limit the order to one.
@@ -299,6 +304,50 @@ pub fn slide_to_roll(resolutions: &[f64], scheme: Integrator) -> Curve {
     curve(scheme, "slide-to-roll: v = 2v0/3".into(), exact, pts)
 }
 
+/// Viscous slip: a 1 mm disk resting on a floor (linear spring k = 100 N/m at its equilibrium
+/// overlap δ = mg/k, no normal dashpot) slides at v0 = 1 cm/s under a purely viscous tangential
+/// force f_t = −γt v_t (kt = 0, μ = 10: it never reaches the Coulomb limit). The slip of the
+/// contact point decays as v_t(t) = v0 exp(−c t), c = γt (1/m + l²/I) with the lever l = a − δ
+/// and I = m a²/2 (translation and spin both take up the force); it is measured at t = 1/c.
+/// The time step is a fraction of 1/c. This is the scene of friction's dependence on the slip
+/// velocity: velocity Verlet's half-step slip makes it first order.
+pub fn viscous_slip(resolutions: &[f64], scheme: Integrator) -> Curve {
+    let (a, rho, g, v0, k) = (1e-3, 3.0, 9.81, 0.01, 100.0);
+    let m = rho * std::f64::consts::PI * a * a;
+    let gamma_t = m / 3e-3;
+    let delta = m * g / k;
+    let lever = a - delta;
+    let c = gamma_t * (1.0 / m + lever * lever / (0.5 * m * a * a));
+    let decay = 1.0 / c;
+    let law = ContactLaw {
+        normal: NormalModel::Linear(LinearNormal { k, gamma: 0.0 }),
+        friction: Some(CoulombFriction {
+            kt: 0.0,
+            gamma_t,
+            mu_s: 10.0,
+            mu_d: 10.0,
+            load: FrictionLoad::NetPlusAdhesion,
+        }),
+    };
+    let exact = v0 * (-1.0f64).exp();
+    let mut pts = Vec::new();
+    for (dt, n) in steps_per(decay, resolutions) {
+        let mut p = Particles::default();
+        p.push(DVec2::new(0.0, a - delta), DVec2::new(v0, 0.0), 0.0, a, m);
+        let mut s = settings(dt, 0.3 * a, scheme);
+        s.gravity = DVec2::new(0.0, -g);
+        let floor = Wall::new("floor", DVec2::ZERO, DVec2::Y, law);
+        let mut w = World::new(p, vec![floor], law, s);
+        let start = Instant::now();
+        w.run(n.round() as u64).expect("the sliding disk is stable");
+        let run_time = start.elapsed().as_secs_f64();
+        // The contact point's slip: the centre's speed plus the spin's at the lever below it.
+        let slip = w.particles.vel[0].x + lever * w.particles.omega[0];
+        pts.push(Point::new(dt, n, slip, exact, run_time));
+    }
+    curve(scheme, "viscous slip: v_t = v0/e".into(), exact, pts)
+}
+
 fn curve(scheme: Integrator, name: String, exact: f64, points: Vec<Point>) -> Curve {
     let order = observed_order(&points);
     Curve {
@@ -324,6 +373,7 @@ pub fn analytic(resolutions: &[f64], stop: &AtomicBool) -> Result<Vec<Curve>, In
             curves.extend(linear_collision(0.1, &[n], scheme));
             curves.extend(luding_collision(&[n], scheme));
             curves.push(slide_to_roll(&[n], scheme));
+            curves.push(viscous_slip(&[n], scheme));
         }
         match out.is_empty() {
             true => out = curves,
