@@ -125,6 +125,60 @@ pub(crate) fn split_pairs<'a>(
     })
 }
 
+/// The particles' forces and torques cut at the block boundaries, block by block (the torques
+/// only when `frictional`, empty slices otherwise): what each block's task of the pair loop adds
+/// into. Endless (empty slices past the end): zip it with the blocks' pair parts.
+pub(crate) fn split_forces<'a>(
+    force: &'a mut [DVec2],
+    torque: &'a mut [f64],
+    frictional: bool,
+) -> impl Iterator<Item = (&'a mut [DVec2], &'a mut [f64])> {
+    let mut f_rest: &mut [DVec2] = force;
+    let mut t_rest: &mut [f64] = if frictional { torque } else { &mut [] };
+    std::iter::from_fn(move || {
+        let n_f = BLOCK.min(f_rest.len());
+        let (f, f_next) = std::mem::take(&mut f_rest).split_at_mut(n_f);
+        f_rest = f_next;
+        let n_t = BLOCK.min(t_rest.len());
+        let (t, t_next) = std::mem::take(&mut t_rest).split_at_mut(n_t);
+        t_rest = t_next;
+        Some((f, t))
+    })
+}
+
+/// Runs the pair loop's block tasks, on this thread or over rayon's (one task each): whether any
+/// flagged a pair.
+pub(crate) fn any_flagged<X: Send>(tasks: Vec<X>, run: impl Fn(X) -> bool + Sync + Send) -> bool {
+    use rayon::prelude::*;
+    if rayon::current_num_threads() == 1 || tasks.len() == 1 {
+        tasks.into_iter().map(run).fold(false, |a, b| a | b)
+    } else {
+        tasks
+            .into_par_iter()
+            .map(run)
+            .reduce(|| false, |a, b| a | b)
+    }
+}
+
+/// The deferred shares of every block into the whole world's forces (and torques when
+/// `frictional`), by descending source block, each list in pair order (the fixed order of
+/// [`crate::engine::forces`]).
+///
+/// # Safety
+/// Every share's j must index `force` and `torque` (the pair loop indexed it in its state,
+/// which covers them).
+pub(crate) unsafe fn add_deferred(
+    lists: &[Vec<Deferred>],
+    force: &mut [DVec2],
+    torque: &mut [f64],
+    frictional: bool,
+) {
+    let (f, t) = (force.as_mut_ptr(), torque.as_mut_ptr());
+    for list in lists.iter().rev() {
+        add_list(list, f, t, frictional);
+    }
+}
+
 /// Adds one deferred list's shares, in pair order, to the forces (and torques when
 /// `frictional`) at `force`/`torque`; returns the largest |F|² a share left, N² (NaN ignored).
 ///

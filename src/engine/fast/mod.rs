@@ -106,15 +106,9 @@ impl Kernels {
         workspace.deferred.resize_with(blocks, Vec::new);
         // Split every array at the block boundaries: each task gets its own slices.
         let mut tasks = Vec::with_capacity(blocks);
-        let mut f_rest: &mut [DVec2] = &mut *force;
-        let mut t_rest: &mut [f64] = if T::ACTIVE { &mut *torque } else { &mut [] };
-        for (b, part) in blocks::split_pairs(arrays, &mut workspace.deferred).enumerate() {
-            let n_f = BLOCK.min(f_rest.len());
-            let (f, f_next) = std::mem::take(&mut f_rest).split_at_mut(n_f);
-            f_rest = f_next;
-            let n_t = BLOCK.min(t_rest.len());
-            let (t, t_next) = std::mem::take(&mut t_rest).split_at_mut(n_t);
-            t_rest = t_next;
+        let parts = blocks::split_pairs(arrays, &mut workspace.deferred);
+        let slices = blocks::split_forces(&mut *force, &mut *torque, T::ACTIVE);
+        for (b, (part, (f, t))) in parts.zip(slices).enumerate() {
             tasks.push(Block {
                 ahead: Ahead::default(),
                 first: b * BLOCK,
@@ -132,21 +126,10 @@ impl Kernels {
             let args = (normal, tangential, state, dt, overlap_limit, flag_overlap);
             b.run_encoded(args, encoding, keep_pair_forces)
         };
-        let flagged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
-            tasks.into_iter().map(run).fold(false, |a, b| a | b)
-        } else {
-            tasks
-                .into_par_iter()
-                .map(run)
-                .reduce(|| false, |a, b| a | b)
-        };
-        // The deferred shares, by descending source block, each list in pair order.
-        let (f, t) = (force.as_mut_ptr(), torque.as_mut_ptr());
-        for list in workspace.deferred.iter().rev() {
-            // SAFETY: every j was indexed in `state` by the pair loop, so it is within `force` and
-            // `torque` (asserted above), which are borrowed mutably here: nothing else touches them.
-            unsafe { blocks::add_list(list, f, t, T::ACTIVE) };
-        }
+        let flagged = blocks::any_flagged(tasks, run);
+        // SAFETY: every j was indexed in `state` by the pair loop, so it is within `force` and
+        // `torque` (asserted above), which are borrowed mutably here: nothing else touches them.
+        unsafe { blocks::add_deferred(&workspace.deferred, force, torque, T::ACTIVE) };
         flagged
     }
 }

@@ -15,7 +15,7 @@
 
 use glam::DVec2;
 
-use crate::model::contact::{ContactHistory, ContactOutcome, NormalLaw, TangentialLaw};
+use crate::model::contact::{self, ContactHistory, ContactOutcome, NormalLaw, TangentialLaw};
 
 /// A contact's kinematics at the two ends of a step (index 0: t, 1: t + Δt) and, for the
 /// velocities, at its middle (index 1 of three: t + Δt/2; index 2: predicted at t + Δt).
@@ -72,8 +72,9 @@ pub struct Located {
 }
 
 /// The law at overlap `delta` (≥ 0), normal `n`, relative velocity `v` and spins `w`, the
-/// tangential spring first taking up `slip` (m) — the law itself is called with Δt = 0, so the
-/// slip it takes up is exactly `slip`, while its dashpot and its Coulomb test see `v`.
+/// tangential spring first taking up `slip` (m): the reference composition
+/// ([`contact::resolve`]) called with Δt = 0, so the slip the spring takes up is exactly
+/// `slip`, while its dashpot and its Coulomb test see `v`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn eval<N: NormalLaw, T: TangentialLaw>(
@@ -87,30 +88,11 @@ fn eval<N: NormalLaw, T: TangentialLaw>(
     slip: f64,
     h: &mut ContactHistory,
 ) -> ContactOutcome {
-    let vn = -v.dot(n);
-    let normal = nl.force(delta, vn, e.a12, &mut h.delta_max);
-    if !T::ACTIVE {
-        return ContactOutcome {
-            force: normal.total * n,
-            normal: normal.total,
-            ..Default::default()
-        };
-    }
-    let t = n.perp();
-    let (li, lj) = e.levers(delta);
-    let vt = v.dot(t) - (li * w.0 + lj * w.1);
-    if tl.stiffness() > 0.0 {
+    if T::ACTIVE && tl.stiffness() > 0.0 {
         h.tangential.xi += slip;
     }
-    let tang = tl.force(normal, vt, 0.0, &mut h.tangential);
-    ContactOutcome {
-        force: normal.total * n + tang.ft * t,
-        torque_i: -li * tang.ft,
-        torque_j: -lj * tang.ft,
-        normal: normal.total,
-        tangential: tang.ft,
-        sliding: tang.sliding,
-    }
+    let (li, lj) = e.levers(delta);
+    contact::resolve(nl, tl, delta, n, v, w.0, w.1, li, lj, e.a12, 0.0, h)
 }
 
 /// The slip of the contact point over the whole step at the half-step velocities, v_t·Δt, m

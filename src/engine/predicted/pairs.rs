@@ -7,7 +7,6 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use glam::DVec2;
-use rayon::prelude::*;
 
 use super::contact::{self, Ends};
 use super::{Switch, Work};
@@ -170,37 +169,25 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
     keep: bool,
 ) -> bool {
     let blocks = arrays.block_start.len() - 1;
+    assert!(
+        s.pos.len() <= force.len() && (!T::ACTIVE || torque.len() == force.len()),
+        "the pair state and the forces cover the same particles"
+    );
     work.deferred.resize_with(blocks, Vec::new);
     work.switches.resize_with(blocks + 1, Vec::new);
     let mut tasks = Vec::with_capacity(blocks);
-    let mut f_rest: &mut [DVec2] = &mut *force;
-    let mut t_rest: &mut [f64] = if T::ACTIVE { &mut *torque } else { &mut [] };
     let parts = blocks::split_pairs(arrays, &mut work.deferred);
-    for ((b, part), list) in parts.enumerate().zip(work.switches.iter_mut()) {
-        let n_f = BLOCK.min(f_rest.len());
-        let (f, f_next) = std::mem::take(&mut f_rest).split_at_mut(n_f);
-        f_rest = f_next;
-        let n_t = BLOCK.min(t_rest.len());
-        let (t, t_next) = std::mem::take(&mut t_rest).split_at_mut(n_t);
-        t_rest = t_next;
+    let slices = blocks::split_forces(&mut *force, &mut *torque, T::ACTIVE);
+    for ((b, (part, (f, t))), list) in parts.zip(slices).enumerate().zip(work.switches.iter_mut()) {
         tasks.push((b * BLOCK, part, f, t, list));
     }
     let run =
         |(first, part, f, t, list): (usize, _, &mut [DVec2], &mut [f64], &mut Vec<Switch>)| {
             run_block(nl, tl, s, part, (first, f, t), list, dt, limits, keep)
         };
-    let flagged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
-        tasks.into_iter().map(run).fold(false, |a, b| a | b)
-    } else {
-        tasks
-            .into_par_iter()
-            .map(run)
-            .reduce(|| false, |a, b| a | b)
-    };
-    let (f, t) = (force.as_mut_ptr(), torque.as_mut_ptr());
-    for list in work.deferred.iter().rev() {
-        // SAFETY: every j indexes the whole-world arrays, borrowed mutably here.
-        unsafe { blocks::add_list(list, f, t, T::ACTIVE) };
-    }
+    let flagged = blocks::any_flagged(tasks, run);
+    // SAFETY: every j indexes the whole world's state, which the forces and torques cover
+    // (asserted above), borrowed mutably here.
+    unsafe { blocks::add_deferred(&work.deferred, force, torque, T::ACTIVE) };
     flagged
 }

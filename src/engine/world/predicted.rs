@@ -29,17 +29,10 @@ impl World {
         defer_kick: bool,
     ) -> Result<(), Diagnosis> {
         let dt = self.settings.dt;
-        let rotation = self.rotating();
-        if !rotation && self.torque_stale {
-            self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
-            self.torque_stale = false;
-        }
-        // 1–2 for the walls, then their predicted velocities.
-        self.kick_walls(dt);
-        self.move_walls(dt);
+        // 1–2 for the walls (and the clock), then their predicted velocities: a path's
+        // central difference around the new time.
+        let rotation = self.begin_step(dt);
         self.predict_walls(dt);
-        self.time = self.time_at(self.step + 1);
-        self.step += 1;
         // 1–2.
         let kicks = if pending_kick { 2 } else { 1 };
         let max_speed2 =
@@ -71,7 +64,8 @@ impl World {
     /// velocity plus a(t)·Δt/2; a wall on a path, the central difference of the path around
     /// t + Δt; any other, its velocity.
     fn predict_walls(&mut self, dt: f64) {
-        let t2 = self.time_at(self.step + 2);
+        // Called after the clock advanced: t + 2Δt is the step after this one.
+        let t2 = self.time_at(self.step + 1);
         let work = &mut self.scheme.wall_velocity;
         work.clear();
         for (w, &(u0, t0)) in self.walls.iter().zip(&self.path_origins) {

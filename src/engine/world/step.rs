@@ -65,16 +65,7 @@ impl World {
             return self.advance_predicted(pending_kick, defer_kick);
         }
         let dt = self.settings.dt;
-        let rotation = self.rotating();
-        if !rotation && self.torque_stale {
-            self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
-            self.torque_stale = false;
-        }
-        // 1–2 for the walls: stress walls kick, driven walls follow their path.
-        self.kick_walls(dt);
-        self.move_walls(dt);
-        self.time = self.time_at(self.step + 1);
-        self.step += 1;
+        let rotation = self.begin_step(dt);
         let plan = self.plan(pending_kick, defer_kick);
         let flagged = if plan.fused {
             // 1, 2, 4a, 4b in one sweep; 4c–d.
@@ -104,6 +95,22 @@ impl World {
             integrate::half_kick(&mut self.particles, dt, rotation);
         }
         checked
+    }
+
+    /// What every scheme's step does first: stale torques cleared when nothing rotates, the
+    /// walls' stages 1–2 (stress walls kick, driven walls follow their path), the clock
+    /// advanced. Returns whether the particles rotate.
+    pub(super) fn begin_step(&mut self, dt: f64) -> bool {
+        let rotation = self.rotating();
+        if !rotation && self.torque_stale {
+            self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
+            self.torque_stale = false;
+        }
+        self.kick_walls(dt);
+        self.move_walls(dt);
+        self.time = self.time_at(self.step + 1);
+        self.step += 1;
+        rotation
     }
 
     /// Stages 1 and 2 in one pass over the particles (which also clears F for stage 4): the
