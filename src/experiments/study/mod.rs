@@ -181,7 +181,8 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     let series_of = |scheme: Integrator, f: fn(&biaxial_dt::DtRow) -> f64| -> Vec<(f64, f64)> {
         dt_rows
             .iter()
-            .filter(|r| r.scheme == scheme.name() && r.dt != dts[0])
+            // Every row but the reference itself (velocity Verlet's finest Δt).
+            .filter(|r| r.scheme == scheme.name() && !(scheme == vv && r.dt == dts[0]))
             .map(|r| (r.dt, f(r).max(1e-6)))
             .collect()
     };
