@@ -114,11 +114,9 @@ impl Integrator {
 
     /// The scheme named `name` in a scenario (`None` for an unknown name).
     pub fn from_name(name: &str) -> Option<Self> {
-        match name {
-            "velocity-verlet" => Some(Integrator::VelocityVerlet),
-            "predicted" => Some(Integrator::Predicted),
-            _ => None,
-        }
+        [Integrator::VelocityVerlet, Integrator::Predicted]
+            .into_iter()
+            .find(|s| s.name() == name)
     }
 
     /// True for the default scheme (velocity Verlet).
@@ -131,6 +129,14 @@ impl Integrator {
         match self {
             Integrator::VelocityVerlet => Self::NAMES[0],
             Integrator::Predicted => Self::NAMES[1],
+        }
+    }
+
+    /// [`Integrator::bound`] as a formula, for messages and tables.
+    pub fn bound_formula(self) -> &'static str {
+        match self {
+            Integrator::VelocityVerlet => "2(√(1+ζ²) − ζ)",
+            Integrator::Predicted => "2(√(1+4ζ²) − 2ζ)",
         }
     }
 

@@ -73,6 +73,18 @@ pub struct Switch {
 impl Switch {
     /// `j` from here on names a wall (`j − WALL` is its index).
     pub const WALL: u32 = u32::MAX - 1024;
+
+    /// The switch `l` of the contact of i with j (a particle, or [`Switch::WALL`] + a wall).
+    pub(crate) fn new(i: u32, j: u32, l: contact::Located) -> Self {
+        Switch {
+            i,
+            j,
+            at: l.at,
+            force: l.force,
+            torque: l.torque,
+            normal: l.normal,
+        }
+    }
 }
 
 /// The scheme's working memory: the predicted velocities of the step, the pair loop's deferred
@@ -86,13 +98,15 @@ pub struct Work {
     /// Each wall's predicted velocity along its normal, m/s.
     pub wall_velocity: Vec<f64>,
     pub(crate) deferred: Vec<Vec<Deferred>>,
-    /// Per block of the pair loop, then one list for the walls: the switches of the last step.
+    /// The pairs' switches of the last step, one list per block of the pair loop.
     pub(crate) switches: Vec<Vec<Switch>>,
+    /// The walls' switches of the last step.
+    pub(crate) wall_switches: Vec<Switch>,
 }
 
 impl Work {
     /// Every switch of the last step: the pairs' in block order, then the walls'.
     pub fn switches(&self) -> impl Iterator<Item = &Switch> {
-        self.switches.iter().flatten()
+        self.switches.iter().flatten().chain(&self.wall_switches)
     }
 }

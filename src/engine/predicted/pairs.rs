@@ -31,13 +31,12 @@ pub struct State<'a> {
     pub radius: &'a [f64],
 }
 
-/// The kinematics of pair (i, j) at both ends of the step, from the state at t + Δt.
+/// The kinematics of pair (i, j) at both ends of the step, from the state at t + Δt and the
+/// separations `d1` = x_i − x_j at t + Δt and `d0` at t.
 #[inline(always)]
-fn ends(s: &State<'_>, i: usize, j: usize, dt: f64, a12: f64) -> (Ends, f64) {
-    let d1 = s.pos[i] - s.pos[j];
+fn ends(s: &State<'_>, (i, j): (usize, usize), (d0, d1): (DVec2, DVec2), a12: f64) -> (Ends, f64) {
     let vh = s.vel[i] - s.vel[j];
     let vp = s.pred_vel[i] - s.pred_vel[j];
-    let d0 = d1 - vh * dt;
     let (ai, aj) = (s.radius[i], s.radius[j]);
     let reach = ai + aj;
     let (r0, r1) = (d0.length(), d1.length());
@@ -110,7 +109,7 @@ fn run_block<N: NormalLaw, T: TangentialLaw>(
             true => reduced_radius(ai, aj),
             false => 0.0,
         };
-        let (e, dist) = ends(&s, i, j, dt, a12);
+        let (e, dist) = ends(&s, (i, j), (d0, d1), a12);
         let delta = reach - dist;
         if delta > flag_overlap {
             flagged |= delta > overlap_limit * fast_min(ai, aj);
@@ -118,14 +117,7 @@ fn run_block<N: NormalLaw, T: TangentialLaw>(
         let mut history = h.unpack();
         let (c, located) = contact::advance(nl, tl, &e, dt, &mut history);
         if let Some(l) = located {
-            switches.push(Switch {
-                i: i as u32,
-                j: j as u32,
-                at: l.at,
-                force: l.force,
-                torque: l.torque,
-                normal: l.normal,
-            });
+            switches.push(Switch::new(i as u32, j as u32, l));
         }
         let touching = delta > 0.0;
         if N::HISTORY || T::ACTIVE {
@@ -174,7 +166,7 @@ pub fn pair_forces<N: NormalLaw, T: TangentialLaw>(
         "the pair state and the forces cover the same particles"
     );
     work.deferred.resize_with(blocks, Vec::new);
-    work.switches.resize_with(blocks + 1, Vec::new);
+    work.switches.resize_with(blocks, Vec::new);
     let mut tasks = Vec::with_capacity(blocks);
     let parts = blocks::split_pairs(arrays, &mut work.deferred);
     let slices = blocks::split_forces(&mut *force, &mut *torque, T::ACTIVE);

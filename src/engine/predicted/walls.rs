@@ -1,7 +1,7 @@
 //! Stage 4a of the predicted scheme: the walls' contacts, each through [`contact::advance`] with
 //! both ends of the step (the wall's plane at t is its plane now less its half-step velocity
 //! times Δt; its velocity at t is 2 v_w(t + Δt/2) − ṽ_w). Block by block on this thread, in the
-//! order of [`crate::engine::wall_contacts`]; the switches go to the last list of the work.
+//! order of [`crate::engine::wall_contacts`]; the switches go to the work's wall list.
 
 use glam::DVec2;
 
@@ -9,12 +9,14 @@ use super::contact::{self, Ends};
 use super::pairs::State;
 use super::{Switch, Work};
 use crate::engine::blocks::BLOCK;
-use crate::engine::wall_contacts::{WallSide, WallSum};
+use crate::engine::wall_contacts::{self, WallSide, WallSum};
 use crate::model::contact::{ContactHistory, NormalLaw, TangentialLaw};
 use crate::model::walls::Wall;
 
 /// Every wall's contacts: forces and torques added into `force`/`torque`, the walls' sums
-/// (force on the wall, virial, worst overlap) written to the walls, switches listed.
+/// (force on the wall, virial, worst overlap) written to the walls, switches listed. The same
+/// split by block and the same sums as the reference ([`wall_contacts::split_by_block`],
+/// [`wall_contacts::finish`]).
 pub fn wall_contacts(
     walls: &mut [Wall],
     s: State<'_>,
@@ -22,43 +24,40 @@ pub fn wall_contacts(
     work: &mut Work,
     dt: f64,
 ) {
-    let n = s.pos.len();
-    let blocks = n.div_ceil(BLOCK).max(1);
-    let list = work.switches.len().max(1) - 1;
-    work.switches.resize_with(list + 1, Vec::new);
-    work.switches[list].clear();
-    for (k, w) in walls.iter_mut().enumerate() {
-        let side = WallSide::of(w);
-        let half = w.velocity;
-        let predicted = work.wall_velocity.get(k).copied().unwrap_or(half);
-        // Block by block, each block's sum in order (the reference order of the sums).
-        let mut total = WallSum::default();
-        let (cands, hist) = (&w.candidates[..], &mut w.history[..]);
-        let mut start = 0;
-        for b in 0..blocks {
-            let end = match b + 1 == blocks {
-                true => cands.len(),
-                false => {
-                    start + cands[start..].partition_point(|&c| (c as usize) < (b + 1) * BLOCK)
-                }
-            };
-            let sum = crate::dispatch_law!(side.law, |nl, tl| contacts(
+    work.wall_switches.clear();
+    let nw = walls.len();
+    if nw == 0 {
+        return;
+    }
+    let blocks = s.pos.len().div_ceil(BLOCK).max(1);
+    // Each wall now: its side, half-step and predicted velocity.
+    let sides: Vec<(WallSide, f64, f64)> = walls
+        .iter()
+        .enumerate()
+        .map(|(k, w)| {
+            let predicted = work.wall_velocity.get(k).copied().unwrap_or(w.velocity);
+            (WallSide::of(w), w.velocity, predicted)
+        })
+        .collect();
+    let mut sums = vec![WallSum::default(); blocks * nw];
+    let mut parts = wall_contacts::split_by_block(walls, blocks);
+    for (part, sum) in parts.iter_mut().zip(sums.chunks_mut(nw)) {
+        for p in part.iter_mut() {
+            let (side, half, predicted) = &sides[p.wall];
+            sum[p.wall] = crate::dispatch_law!(side.law, |nl, tl| contacts(
                 nl,
                 tl,
-                (&side, half, predicted, k),
-                (&cands[start..end], &mut hist[start..end]),
+                (side, *half, *predicted, p.wall),
+                (p.candidates, &mut *p.history),
                 s,
                 (&mut *force, &mut *torque),
-                &mut work.switches[list],
+                &mut work.wall_switches,
                 dt
             ));
-            total = total.then(sum);
-            start = end;
         }
-        w.force = total.force;
-        w.virial = total.virial;
-        w.worst_overlap = total.worst;
     }
+    drop(parts);
+    wall_contacts::finish(walls, sums.chunks(nw));
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -106,14 +105,7 @@ fn contacts<N: NormalLaw, T: TangentialLaw>(
         };
         let (out, located) = contact::advance(nl, tl, &e, dt, h);
         if let Some(l) = located {
-            switches.push(Switch {
-                i: ci,
-                j: Switch::WALL + wall as u32,
-                at: l.at,
-                force: l.force,
-                torque: l.torque,
-                normal: l.normal,
-            });
+            switches.push(Switch::new(ci, Switch::WALL + wall as u32, l));
         }
         if !(d1 > 0.0) {
             *h = ContactHistory::default();

@@ -112,9 +112,7 @@ impl World {
             pred_omega: &pred_omega,
             radius: &p.radius,
         };
-        // 4a: the walls' list is the last of the work's switch lists, so the pairs' go first.
-        let blocks = self.pairs.block_start.len().max(1) - 1;
-        work.switches.resize_with(blocks + 1, Vec::new);
+        // 4a.
         predicted::walls::wall_contacts(
             &mut self.walls,
             state,
@@ -148,10 +146,9 @@ impl World {
     /// order of the lists: pairs by block, then walls.
     fn apply_switches(&mut self, dt: f64) {
         let h = 0.5 * dt;
+        let rotation = self.rotating();
         let p = &mut self.particles;
-        let rotation =
-            self.law.friction.is_some() || self.walls.iter().any(|w| w.law.friction.is_some());
-        for s in self.scheme.switches.iter().flatten() {
+        for s in self.scheme.switches() {
             let i = s.i as usize;
             p.vel[i] += s.force * (h * p.inv_mass[i]);
             if rotation {

@@ -155,29 +155,22 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     )?;
     writeln!(md, "| scheme | Δt (s) | T (s) | I | peak q (N/m) | Δ peak | φ_peak (°) | Δφ (°) | critical q (N/m) | Δ critical | run time (s) |")?;
     writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|")?;
-    let mut curves = Vec::new();
-    for (block, pts) in [("T", &by_t)] {
-        let r = &pts[0];
-        let mut peak = Vec::new();
-        let mut angle = Vec::new();
-        for p in pts.iter() {
-            let dq = (p.peak_deviator - r.peak_deviator) / r.peak_deviator;
-            let dphi = p.peak_angle - r.peak_angle;
-            let dc = (p.critical_deviator - r.critical_deviator) / r.critical_deviator;
-            writeln!(
-                md,
-                "| {} | {:.1e} | {:.3} | {:.1e} | {:.2} | {:+.1} % | {:.2} | {:+.2} | {:.2} | {:+.1} % | {:.1} |",
-                p.scheme, p.dt, p.period, p.inertial_number, p.peak_deviator, 100.0 * dq, p.peak_angle, dphi, p.critical_deviator, 100.0 * dc, p.run_time
-            )?;
-            if !std::ptr::eq(p, r) {
-                let x = if block == "T" { p.period } else { p.dt };
-                peak.push((x, dq.abs().max(1e-6)));
-                angle.push((x, (dphi.abs() / r.peak_angle).max(1e-6)));
-            }
+    let r = &by_t[0];
+    let (mut peak, mut angle) = (Vec::new(), Vec::new());
+    for p in &by_t {
+        let dq = (p.peak_deviator - r.peak_deviator) / r.peak_deviator;
+        let dphi = p.peak_angle - r.peak_angle;
+        let dc = (p.critical_deviator - r.critical_deviator) / r.critical_deviator;
+        writeln!(
+            md,
+            "| {} | {:.1e} | {:.3} | {:.1e} | {:.2} | {:+.1} % | {:.2} | {:+.2} | {:.2} | {:+.1} % | {:.1} |",
+            p.scheme, p.dt, p.period, p.inertial_number, p.peak_deviator, 100.0 * dq, p.peak_angle, dphi, p.critical_deviator, 100.0 * dc, p.run_time
+        )?;
+        if !std::ptr::eq(p, r) {
+            peak.push((p.period, dq.abs().max(1e-6)));
+            angle.push((p.period, (dphi.abs() / r.peak_angle).max(1e-6)));
         }
-        curves.push((block, peak, angle));
     }
-    let mut merged: Vec<(&str, Vec<(String, Vec<(f64, f64)>)>)> = Vec::new();
     let series_of = |scheme: Integrator, f: fn(&biaxial_dt::DtRow) -> f64| -> Vec<(f64, f64)> {
         dt_rows
             .iter()
@@ -186,9 +179,12 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
             .map(|r| (r.dt, f(r).max(1e-6)))
             .collect()
     };
-    merged.push((
-        "Δt",
-        vec![
+    crate::io::plots::loglog(
+        &out.join("biaxial_dt.png"),
+        "Biaxial test: change against the reference, by Δt",
+        "time step Δt (s)",
+        "relative change",
+        &[
             (
                 "|mean Δ peak|, velocity Verlet".into(),
                 series_of(vv, |r| r.change.0.abs()),
@@ -206,37 +202,17 @@ fn biaxial_study(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
                 series_of(pr, |r| 2.0 * r.change.1),
             ),
         ],
-    ));
-    for (block, peak, angle) in curves {
-        let named = |what: &str| match block {
-            "Δt, predicted" => format!("{what}, predicted"),
-            "Δt" => format!("{what}, velocity Verlet"),
-            _ => what.to_owned(),
-        };
-        let key = if block == "T" { "T" } else { "Δt" };
-        let series = vec![
-            (named("peak deviator"), peak),
-            (named("peak friction angle"), angle),
-        ];
-        match merged.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, s)) => s.extend(series),
-            None => merged.push((key, series)),
-        }
-    }
-    for (block, series) in merged {
-        let (file, x) = if block == "Δt" {
-            ("biaxial_dt.png", "time step Δt (s)")
-        } else {
-            ("biaxial_period.png", "loading period T (s)")
-        };
-        crate::io::plots::loglog(
-            &out.join(file),
-            &format!("Biaxial test: change against the reference, by {block}"),
-            x,
-            "relative change",
-            &series,
-        )?;
-    }
+    )?;
+    crate::io::plots::loglog(
+        &out.join("biaxial_period.png"),
+        "Biaxial test: change against the reference, by T",
+        "loading period T (s)",
+        "relative change",
+        &[
+            ("peak deviator".into(), peak),
+            ("peak friction angle".into(), angle),
+        ],
+    )?;
     Ok(md)
 }
 
@@ -248,7 +224,9 @@ pub fn run_stability(out: &Path, stop: &AtomicBool) -> anyhow::Result<String> {
     let mut md = String::new();
     writeln!(
         md,
-        "| ζ | velocity Verlet: bound ω0Δt = 2(√(1+ζ²) − ζ) | measured / bound | predicted: bound 2(√(1+4ζ²) − 2ζ) | measured / bound |"
+        "| ζ | velocity Verlet: bound ω0Δt = {} | measured / bound | predicted: bound {} | measured / bound |",
+        Integrator::VelocityVerlet.bound_formula(),
+        Integrator::Predicted.bound_formula()
     )?;
     writeln!(md, "|---|---|---|---|---|")?;
     for zeta in [0.0, 0.1, 0.3, 0.5, 1.0] {

@@ -121,10 +121,11 @@ impl Ctx {
                 format!(
                     "dt = {dt:.4e} s is beyond the stability bound {dt_critical:.4e} s set by {bound_by} \
                      on the smallest pair mass {m12_min:.4e} kg (ω·dt must stay below {})",
-                    match integrator {
-                        Integrator::VelocityVerlet => "2(√(1+ζ²) − ζ)",
-                        Integrator::Predicted => "2(√(1+4ζ²) − 2ζ) with integrator = \"predicted\"",
-                    }
+                    integrator.bound_formula().to_owned()
+                        + match integrator {
+                            Integrator::VelocityVerlet => "",
+                            Integrator::Predicted => " with integrator = \"predicted\"",
+                        }
                 ),
                 fix,
             ));
