@@ -128,3 +128,68 @@ fn a_packing_that_compacts_to_the_end_has_the_slope_of_its_last_four_percent() {
         s.dilatancy_slope
     );
 }
+
+#[test]
+fn the_steepest_dilatancy_is_the_slope_of_the_curves_steepest_percent_and_the_raw_circle_its_row() {
+    // ε_v falls at −0.5 to its minimum at e = 0.01, rises at +0.1, at +0.6 between e = 0.04 and
+    // 0.06 and at +0.1 again: the 4 % fit from the minimum mixes 0.1 and 0.6, the steepest 1 %
+    // is 0.6. The deviator has one spike row at e = 0.08: the raw circle is that row's walls.
+    let ev = |e: f64| {
+        if e < 0.01 {
+            -0.5 * e
+        } else if e < 0.04 {
+            -0.005 + 0.1 * (e - 0.01)
+        } else if e < 0.06 {
+            -0.002 + 0.6 * (e - 0.04)
+        } else {
+            0.010 + 0.1 * (e - 0.06)
+        }
+    };
+    let rows: Vec<Row> = (0..=1500)
+        .map(|k| {
+            let e = k as f64 * 1e-4;
+            Row {
+                time: e,
+                strain_zz: -e,
+                strain_v: ev(e),
+                sigma_xx_wall: 100.0 + if k == 800 { 3.0 } else { 0.0 },
+                sigma_zz_wall: 150.0 + if k == 800 { 90.0 } else { 0.0 },
+                ..Default::default()
+            }
+        })
+        .collect();
+    let s = summarize(&rows);
+    assert!(
+        (s.dilatancy_slope_steepest - 0.6).abs() < 1e-9,
+        "{}",
+        s.dilatancy_slope_steepest
+    );
+    assert!(
+        s.dilatancy_slope < 0.45,
+        "the 4 % fit: {}",
+        s.dilatancy_slope
+    );
+    assert_eq!((s.peak_sigma_xx_raw, s.peak_sigma_zz_raw), (103.0, 240.0));
+    assert!((s.peak_strain_raw - 0.08).abs() < 1e-12);
+    // The window's peak is not the spike: a flat curve with one row 87 N/m high moves its
+    // 101-row mean by under 1 N/m.
+    assert!(s.peak_deviator < 51.0, "{}", s.peak_deviator);
+}
+
+#[test]
+fn a_curve_shorter_than_one_window_after_its_minimum_has_no_steepest_dilatancy() {
+    let rows: Vec<Row> = (0..=1500)
+        .map(|k| {
+            let e = k as f64 * 1e-4;
+            Row {
+                time: e,
+                strain_zz: -e,
+                strain_v: -0.1 * e,
+                sigma_xx_wall: 100.0,
+                sigma_zz_wall: 150.0,
+                ..Default::default()
+            }
+        })
+        .collect();
+    assert_eq!(summarize(&rows).dilatancy_slope_steepest, 0.0);
+}

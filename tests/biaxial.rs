@@ -294,6 +294,15 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
         ("flow-function slope tan φ, μ = 0.5", "["),
         ("macroscopic cohesion, μ = 0.5, kc = 0", "["),
         ("friction angle, μ = 0 ", "["),
+        (
+            "friction angle, μ = 0.5, circles at each run's raw maximum",
+            "[",
+        ),
+        (
+            "friction angle, μ = 0, circles at each run's raw maximum",
+            "[",
+        ),
+        ("steepest dilatancy over 1 % of strain, μ = 0, p = 100", "±"),
         ("initial slope", "±"),
         ("dilatancy slope, μ = 0, p = 100", "±"),
         ("dilatancy slope, μ = 0, p = 500", "±"),
@@ -318,6 +327,18 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
             "`{row}` without its interval: {line}"
         );
         assert!(!line.contains("NaN") && !line.contains("inf"), "{line}");
+        // Beside the mean's interval, where one realisation (the paper's one run) falls.
+        if !row.contains("disks")
+            && !row.contains("period")
+            && !row.contains("kc/k2 = ")
+            && !row.starts_with("kt")
+        {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            assert!(
+                cells.len() == 7 && cells[4].contains('['),
+                "`{row}` without one realisation's interval: {line}"
+            );
+        }
     }
     assert_eq!(
         table

@@ -2,7 +2,7 @@
 //! bulk area fraction, on constructed data with known answers.
 
 use dem::measure::box_state::{bulk_area_fraction, lens_area};
-use dem::measure::ensemble::{fit_interval, Group, Stat};
+use dem::measure::ensemble::{fit_interval, one_realisation, Group, Stat};
 use dem::measure::sensitivity::sensitivity;
 use dem::model::particles::Particles;
 use dem::model::walls::box_walls;
@@ -60,6 +60,79 @@ fn the_bootstrap_interval_of_circles_on_one_tangent_is_that_tangent() {
     let [elo, ehi] = exact.friction_angle_deg_95.unwrap();
     assert!((elo - 30.0).abs() < 1e-9 && (ehi - 30.0).abs() < 1e-9);
     assert!(exact.friction_angle_deg_regression_se.unwrap() < 1e-9);
+}
+
+/// A small normal generator (Box–Muller on SplitMix64), seeded, for the coverage tests.
+struct Normal(u64);
+
+impl Normal {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn next(&mut self) -> f64 {
+        let (u, v) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+#[test]
+fn one_further_realisation_falls_in_the_prediction_interval_95_times_in_100() {
+    // Four realisations of a normal quantity, then a fifth: over 20 000 trials the fifth lies
+    // in the four's prediction interval 95 % of the time (binomial sd 0.15 %), where the
+    // interval of the mean holds it far less often.
+    let mut g = Normal(7);
+    let (mut inside, mut inside_mean, trials) = (0, 0, 20_000);
+    for _ in 0..trials {
+        let s = Stat::of(&[g.next(), g.next(), g.next(), g.next()]);
+        let next = g.next();
+        inside += ((next - s.mean).abs() <= s.prediction_95().unwrap()) as usize;
+        inside_mean += ((next - s.mean).abs() <= s.half_width_95().unwrap()) as usize;
+    }
+    let share = inside as f64 / trials as f64;
+    assert!((share - 0.95).abs() < 0.006, "coverage {share}");
+    assert!((inside_mean as f64 / trials as f64) < 0.85);
+    assert_eq!(Stat::of(&[1.0]).prediction_95(), None);
+}
+
+#[test]
+fn a_fit_to_one_realisation_per_pressure_falls_in_its_prediction_interval_95_times_in_100() {
+    // Circles on τ = σ tan 25° at five pressures, each realisation's σ1 scattered by 5 % of its
+    // deviator: from four realisations per pressure, the one-per-pressure prediction interval of
+    // φ must hold the fit to a fresh set of five single realisations 95 % of the time (within
+    // the 400 trials' binomial ±2.2 %; pooled degrees of freedom had covered 90 %, as the
+    // p = 500 N/m point, the largest absolute scatter, dominates). The fit to all four does not
+    // hold as often: its interval is for the mean.
+    let phi = 25f64.to_radians();
+    let ideal = |s3: f64| s3 * (1.0 + phi.sin()) / (1.0 - phi.sin());
+    let mut g = Normal(11);
+    let mut draw = |s3: f64| {
+        let s1 = ideal(s3);
+        (s3, s1 + 0.05 * (s1 - s3) * g.next())
+    };
+    let pressures = [20.0, 50.0, 100.0, 200.0, 500.0];
+    let (mut inside, mut inside_mean, trials) = (0, 0, 400);
+    for _ in 0..trials {
+        let points: Vec<Vec<(f64, f64)>> = pressures
+            .iter()
+            .map(|&p| (0..4).map(|_| draw(p)).collect())
+            .collect();
+        let fresh: Vec<(f64, f64)> = pressures.iter().map(|&p| draw(p)).collect();
+        let one = dem::measure::analysis::mohr_coulomb(&fresh).unwrap();
+        let iv = fit_interval(&points);
+        let [lo, hi] = iv.friction_angle_deg_one_95.unwrap();
+        inside += (lo <= one.friction_angle_deg && one.friction_angle_deg <= hi) as usize;
+        let [mlo, mhi] = iv.friction_angle_deg_95.unwrap();
+        inside_mean += (mlo <= one.friction_angle_deg && one.friction_angle_deg <= mhi) as usize;
+    }
+    let share = inside as f64 / trials as f64;
+    assert!((0.92..=0.985).contains(&share), "coverage {share}");
+    assert!((inside_mean as f64 / trials as f64) < 0.8, "{inside_mean}");
+    // One realisation per point has nothing to draw from.
+    assert!(one_realisation(&[vec![(1.0, 2.0)], vec![(2.0, 4.0)]]).is_none());
 }
 
 #[test]

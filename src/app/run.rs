@@ -93,6 +93,22 @@ pub(crate) fn sweep(
                     g.mu, g.kc_over_k2, g.fit.friction_angle_deg, ci(g.interval.friction_angle_deg_95),
                     g.fit.slope_tan_phi, g.fit.cohesion, ci(g.interval.cohesion_95), g.fit.circles.len()
                 );
+                if let Some(one) = g.interval.friction_angle_deg_one_95 {
+                    println!(
+                        "    one realisation per point: φ in{}  c in{} N/m (95 % prediction)",
+                        ci(Some(one)),
+                        ci(g.interval.cohesion_one_95)
+                    );
+                }
+                if let (Some(raw), Some(iv)) = (&g.fit_raw, &g.interval_raw) {
+                    println!(
+                        "    at the raw maxima: φ = {:6.2}°{}  c = {:.3} N/m{}",
+                        raw.friction_angle_deg,
+                        ci(iv.friction_angle_deg_95),
+                        raw.cohesion,
+                        ci(iv.cohesion_95)
+                    );
+                }
             }
             eprintln!("wrote {}/fits.json and the figures", out.display());
         }

@@ -128,6 +128,35 @@ fn angle(g: &Group) -> String {
     }
 }
 
+/// `[lo, hi]` of one realisation per point's fit (φ, degrees), or "–".
+fn angle_one(g: &Group) -> String {
+    match g.interval.friction_angle_deg_one_95 {
+        Some([lo, hi]) => format!("[{lo:.1}°, {hi:.1}°]"),
+        None => "–".to_owned(),
+    }
+}
+
+fn cohesion_one(g: &Group) -> String {
+    match g.interval.cohesion_one_95 {
+        Some([lo, hi]) => format!("[{lo:.1}, {hi:.1}] N/m"),
+        None => "–".to_owned(),
+    }
+}
+
+/// The fit at the runs' raw maxima (the paper's arrows), with its bootstrap interval.
+fn angle_raw(g: &Group) -> Option<(String, String)> {
+    let (fit, iv) = (g.fit_raw.as_ref()?, g.interval_raw.as_ref()?);
+    let mean = match iv.friction_angle_deg_95 {
+        Some([lo, hi]) => format!("{:.1}° [{lo:.1}, {hi:.1}]", fit.friction_angle_deg),
+        None => format!("{:.1}°", fit.friction_angle_deg),
+    };
+    let one = match iv.friction_angle_deg_one_95 {
+        Some([lo, hi]) => format!("[{lo:.1}°, {hi:.1}°]"),
+        None => "–".to_owned(),
+    };
+    Some((mean, one))
+}
+
 fn cohesion(g: &Group) -> String {
     match g.interval.cohesion_95 {
         Some([lo, hi]) => format!("{:.1} N/m [{lo:.1}, {hi:.1}]", g.fit.cohesion),
@@ -137,15 +166,18 @@ fn cohesion(g: &Group) -> String {
 
 /// The markdown table from the fits of [`SWEEPS`] (in that order): every quantity as the mean
 /// over realisations ± the half width of its 95 % interval (Student's t over seeds), the fits'
-/// φ and c with their bootstrap 95 % intervals in brackets.
+/// φ and c with their bootstrap 95 % intervals in brackets; and beside it where **one**
+/// realisation falls (the 95 % prediction interval, [`Stat::prediction_95`] and
+/// [`crate::measure::ensemble::one_realisation`]), since each of the paper's numbers is one run:
+/// a paper value outside the mean's interval but inside this one is not told apart from noise.
 pub fn agreement(fits: &[Fits]) -> String {
     let (pressure, coh, fig3, fig4, friction) = (&fits[0], &fits[1], &fits[2], &fits[3], &fits[4]);
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "| quantity | paper | dem (mean ± 95 % interval) | from |"
+        "| quantity | paper | dem (mean ± 95 % interval) | one realisation (95 %) | from |"
     );
-    let _ = writeln!(t, "|---|---|---|---|");
+    let _ = writeln!(t, "|---|---|---|---|---|");
     let paper_phi = [
         (20, "0.849"),
         (50, "—"),
@@ -155,16 +187,23 @@ pub fn agreement(fits: &[Fits]) -> String {
     ];
     for (p, paper) in paper_phi {
         if let Some(s) = point(pressure, &format!("p{p:03}")) {
-            let _ = writeln!(t, "| area fraction after preparation (bulk), p = {p} N/m | {paper} | {} (box average {:.3}) | fig6-7 p{p:03} |", s.area_fraction_bulk.show(4), s.area_fraction_prepared.mean);
+            let _ = writeln!(t, "| area fraction after preparation (bulk), p = {p} N/m | {paper} | {} (box average {:.3}) | {} | fig6-7 p{p:03} |", s.area_fraction_bulk.show(4), s.area_fraction_prepared.mean, s.area_fraction_bulk.show_one(4));
         }
     }
     if let Some(g) = pressure.groups.first() {
         let _ = writeln!(
             t,
-            "| friction angle, μ = 0.5 | 30.5° | {} | fig6-7, {} circles |",
+            "| friction angle, μ = 0.5 | 30.5° | {} | {} | fig6-7, {} circles |",
             angle(g),
+            angle_one(g),
             g.fit.circles.len()
         );
+        if let Some((raw, one)) = angle_raw(g) {
+            let _ = writeln!(
+                t,
+                "| friction angle, μ = 0.5, circles at each run's raw maximum | 30.5° (the paper's arrows) | {raw} | {one} | fig6-7 |"
+            );
+        }
         let tan = |d: f64| d.to_radians().tan();
         let slope = match g.interval.friction_angle_deg_95 {
             Some([lo, hi]) => format!(
@@ -175,22 +214,34 @@ pub fn agreement(fits: &[Fits]) -> String {
             ),
             None => format!("{:.3}", g.fit.slope_tan_phi),
         };
+        let slope_one = match g.interval.friction_angle_deg_one_95 {
+            Some([lo, hi]) => format!("[{:.3}, {:.3}]", tan(lo), tan(hi)),
+            None => "–".to_owned(),
+        };
         let _ = writeln!(
             t,
-            "| flow-function slope tan φ, μ = 0.5 | 0.588 | {slope} | fig6-7 |"
+            "| flow-function slope tan φ, μ = 0.5 | 0.588 | {slope} | {slope_one} | fig6-7 |"
         );
         let _ = writeln!(
             t,
-            "| macroscopic cohesion, μ = 0.5, kc = 0 | 0 | {} | fig6-7 |",
-            cohesion(g)
+            "| macroscopic cohesion, μ = 0.5, kc = 0 | 0 | {} | {} | fig6-7 |",
+            cohesion(g),
+            cohesion_one(g)
         );
     }
     if let Some(g) = coh.groups.iter().find(|g| g.kc == 0.0) {
         let _ = writeln!(
             t,
-            "| friction angle, μ = 0 | ≈ 13° | {} | fig5, kc = 0 |",
-            angle(g)
+            "| friction angle, μ = 0 | ≈ 13° | {} | {} | fig5, kc = 0 |",
+            angle(g),
+            angle_one(g)
         );
+        if let Some((raw, one)) = angle_raw(g) {
+            let _ = writeln!(
+                t,
+                "| friction angle, μ = 0, circles at each run's raw maximum | ≈ 13° (the paper's arrows) | {raw} | {one} | fig5, kc = 0 |"
+            );
+        }
     }
     let slopes: Vec<f64> = (pressure.runs.iter())
         .map(|(_, s)| s.initial_volumetric_slope)
@@ -199,9 +250,10 @@ pub fn agreement(fits: &[Fits]) -> String {
         let st = Stat::of(&slopes);
         let _ = writeln!(
             t,
-            "| initial slope dε_v/d(−ε_zz) | −0.59 | {} (ν₂D = {:.2}) | fig6-7, every run |",
+            "| initial slope dε_v/d(−ε_zz) | −0.59 | {} (ν₂D = {:.2}) | {} | fig6-7, every run |",
             st.show(2),
-            1.0 + st.mean
+            1.0 + st.mean,
+            st.show_one(2)
         );
     }
     for (f, name, paper, label) in [
@@ -218,8 +270,24 @@ pub fn agreement(fits: &[Fits]) -> String {
         if let Some(s) = point(f, name) {
             let _ = writeln!(
                 t,
-                "| {label} | {paper} | {} | {name} |",
-                s.dilatancy_slope.show(2)
+                "| {label} | {paper} | {} | {} | {name} |",
+                s.dilatancy_slope.show(2),
+                s.dilatancy_slope.show_one(2)
+            );
+        }
+    }
+    // The same curves' steepest 1 % after the minimum of ε_v (a tangent drawn by eye).
+    for (f, name, paper, label) in [
+        (fig3, "kc000000", "+0.4", "μ = 0, p = 100"),
+        (fig4, "kc000000", "+0.2", "μ = 0, p = 500"),
+        (friction, "mu100", "up to +0.8", "μ = 1, p = 200"),
+    ] {
+        if let Some(s) = point(f, name).filter(|s| s.dilatancy_slope_steepest.mean != 0.0) {
+            let _ = writeln!(
+                t,
+                "| steepest dilatancy over 1 % of strain, {label} | {paper} | {} | {} | {name} |",
+                s.dilatancy_slope_steepest.show(2),
+                s.dilatancy_slope_steepest.show_one(2)
             );
         }
     }
@@ -245,25 +313,34 @@ pub fn agreement(fits: &[Fits]) -> String {
                 .collect::<Vec<_>>()
                 .join(", ")
         };
+        let list_one = |s: fn(&PointStats) -> &Stat, digits: usize| {
+            (mine.iter())
+                .map(|p| format!("{}: {}", p.name, s(p).show_one(digits)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
         let _ = writeln!(
             t,
-            "| shear band angle to the horizontal, critical state, {label} (°) | not given; Mohr–Coulomb 45 + φ/2 = {:.1}, Roscoe 45 + ψ/2 = {:.1}, Arthur {:.1} (φ = {phi:.1}°, mean ψ = {psi:.1}°) | {} | {} |",
+            "| shear band angle to the horizontal, critical state, {label} (°) | not given; Mohr–Coulomb 45 + φ/2 = {:.1}, Roscoe 45 + ψ/2 = {:.1}, Arthur {:.1} (φ = {phi:.1}°, mean ψ = {psi:.1}°) | {} | {} | {} |",
             45.0 + 0.5 * phi,
             45.0 + 0.5 * psi,
             45.0 + 0.25 * (phi + psi),
             list(|p| &p.band_angle_critical, 1),
+            list_one(|p| &p.band_angle_critical, 1),
             f.title.split(':').next().unwrap_or("")
         );
         let _ = writeln!(
             t,
-            "| shear band width, critical state, {label} (mean diameters) | not given | {} | {} |",
+            "| shear band width, critical state, {label} (mean diameters) | not given | {} | {} | {} |",
             list(|p| &p.band_width_critical, 1),
+            list_one(|p| &p.band_width_critical, 1),
             f.title.split(':').next().unwrap_or("")
         );
         let _ = writeln!(
             t,
-            "| onset of localisation, {label} (compression) | not given | {} | {} |",
+            "| onset of localisation, {label} (compression) | not given | {} | {} | {} |",
             list(|p| &p.band_onset_strain, 3),
+            list_one(|p| &p.band_onset_strain, 3),
             f.title.split(':').next().unwrap_or("")
         );
     }
@@ -271,31 +348,40 @@ pub fn agreement(fits: &[Fits]) -> String {
         .map(|g| format!("{:.2}: {}", g.kc_over_k2, cohesion(g)))
         .collect();
     if !c.is_empty() {
-        let _ = writeln!(t, "| macroscopic cohesion against kc/k2 (μ = 0) | grows with kc, like x/(1+x) | {} | fig5 |", c.join("; "));
-        let a: Vec<String> = (coh.groups.iter())
-            .map(|g| format!("{:.2}: {}", g.kc_over_k2, angle(g)))
-            .collect();
+        let by_kc = |f: fn(&Group) -> String| -> String {
+            (coh.groups.iter())
+                .map(|g| format!("{:.2}: {}", g.kc_over_k2, f(g)))
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        let _ = writeln!(t, "| macroscopic cohesion against kc/k2 (μ = 0) | grows with kc, like x/(1+x) | {} | {} | fig5 |", c.join("; "), by_kc(cohesion_one));
         let _ = writeln!(
             t,
-            "| friction angle against kc/k2 (μ = 0) | — | {} | fig5 |",
-            a.join("; ")
+            "| friction angle against kc/k2 (μ = 0) | ≈ 13° for \"cohesion and no friction\" (Fig. 5, kc not given) | {} | {} | fig5 |",
+            by_kc(angle),
+            by_kc(angle_one)
         );
     }
-    let peaks = |f: &Fits| -> String {
+    let peaks = |f: &Fits, one: bool| -> String {
         (f.points.iter())
-            .map(|p| format!("{}: {}", p.name, p.peak_deviator.show(0)))
+            .map(|p| match one {
+                false => format!("{}: {}", p.name, p.peak_deviator.show(0)),
+                true => format!("{}: {}", p.name, p.peak_deviator.show_one(0)),
+            })
             .collect::<Vec<_>>()
             .join(", ")
     };
     let _ = writeln!(
         t,
-        "| peak σzz − σxx against kc, μ = 0, p = 100 (N/m) | grows with kc | {} | fig3 |",
-        peaks(fig3)
+        "| peak σzz − σxx against kc, μ = 0, p = 100 (N/m) | grows with kc | {} | {} | fig3 |",
+        peaks(fig3, false),
+        peaks(fig3, true)
     );
     let _ = writeln!(
         t,
-        "| peak σzz − σxx against μ, p = 200 (N/m) | grows with μ | {} | fig8 |",
-        peaks(friction)
+        "| peak σzz − σxx against μ, p = 200 (N/m) | grows with μ | {} | {} | fig8 |",
+        peaks(friction, false),
+        peaks(friction, true)
     );
     if let Some((sens, r)) = fits.get(5).and_then(|f| Some((f, f.reference.as_deref()?))) {
         let base = sens.groups.iter().find(|g| g.label == r);

@@ -425,16 +425,24 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
         keys.dedup();
         for (mu, kc) in keys {
             let of = |k: usize| member(k) && runs[k].1.mu == mu && runs[k].1.kc == kc;
-            let by_point: Vec<Vec<(f64, f64)>> = names
-                .iter()
-                .map(|n| {
-                    (0..runs.len())
-                        .filter(|&k| of(k) && sweep.points[k] == *n)
-                        .map(|k| (runs[k].1.peak_sigma_xx, runs[k].1.peak_sigma_zz))
-                        .collect::<Vec<_>>()
-                })
-                .filter(|c| !c.is_empty())
-                .collect();
+            let circles_of = |circle: fn(&Summary) -> (f64, f64)| -> Vec<Vec<(f64, f64)>> {
+                (names.iter())
+                    .map(|n| {
+                        (0..runs.len())
+                            .filter(|&k| of(k) && sweep.points[k] == *n)
+                            .map(|k| circle(&runs[k].1))
+                            .collect::<Vec<_>>()
+                    })
+                    .filter(|c| !c.is_empty())
+                    .collect()
+            };
+            let by_point = circles_of(|s| (s.peak_sigma_xx, s.peak_sigma_zz));
+            // The raw maxima's circles (how much the peak's definition moves φ and c); a
+            // summary older than them has none.
+            let raw = circles_of(|s| (s.peak_sigma_xx_raw, s.peak_sigma_zz_raw));
+            let has_raw = raw.iter().flatten().all(|&(lo, hi)| hi > lo && lo > 0.0);
+            let flat_raw: Vec<(f64, f64)> = raw.iter().flatten().copied().collect();
+            let fit_raw = has_raw.then(|| analysis::mohr_coulomb(&flat_raw)).flatten();
             // A tangent needs two pressures: the realisations of one point scatter about one
             // circle, and a line through them is noise (a friction sweep at one p has no fit).
             if by_point.len() < 2 {
@@ -454,6 +462,8 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                 kc_over_k2: kc / k2,
                 fit,
                 interval: fit_interval(&by_point),
+                interval_raw: fit_raw.as_ref().map(|_| fit_interval(&raw)),
+                fit_raw,
                 pressures: mine.iter().map(|p| p.pressure).collect(),
                 dilatancy_slope: mine.iter().map(|p| p.dilatancy_slope).collect(),
             });

@@ -86,6 +86,12 @@ pub struct Summary {
     /// e at the raw maximum.
     #[serde(default)]
     pub peak_strain_raw: f64,
+    /// σzz and σxx (walls) in the row of the raw maximum, N/m: the circle a reading of the
+    /// curve's highest point (the paper's arrow on one run) gives. 0 in older summaries.
+    #[serde(default)]
+    pub peak_sigma_zz_raw: f64,
+    #[serde(default)]
+    pub peak_sigma_xx_raw: f64,
     /// Critical-state σzz − σxx: mean over the last quarter of the strain range, N/m.
     pub critical_deviator: f64,
     /// Standard deviation of σzz − σxx over that range, N/m.
@@ -99,6 +105,12 @@ pub struct Summary {
     pub dilatancy_slope: f64,
     /// Compression e at the minimum of ε_v.
     pub strain_at_min_volume: f64,
+    /// The steepest dilatancy: the largest slope dε_v/de fitted over
+    /// [`STEEPEST_DILATANCY_WINDOW`] of strain anywhere after the minimum of ε_v (a tangent
+    /// drawn by eye on the curve's steepest part reads this rather than the 4 % fit). 0 in older
+    /// summaries and when less than one window follows the minimum.
+    #[serde(default)]
+    pub dilatancy_slope_steepest: f64,
     /// Initial slope d(σzz − σxx)/de over e ≤ `initial_window`, N/m (2D Young-type modulus).
     pub initial_modulus: f64,
     /// Initial bulk modulus dp/d(−ε_v), p = (σzz + σxx)/2, over the same window, N/m.
@@ -145,6 +157,9 @@ pub const INITIAL_WINDOW: f64 = 0.0015;
 /// Window of the dilatancy fit (4 % compression after the minimum of ε_v, or the last 4 % when
 /// the minimum comes later than 4 % before the end).
 pub const DILATANCY_WINDOW: f64 = 0.04;
+/// Window of the steepest dilatancy (1 % compression: a quarter of the 4 % fit, still about 30
+/// rows at the paper's rates).
+pub const STEEPEST_DILATANCY_WINDOW: f64 = 0.01;
 /// Strain window of the peak's moving average (1 % compression). After the peak the stresses
 /// oscillate with the box's own elastic mode: its period scales with the box size and hardly
 /// with the side wall's mass or damping (docs/biaxial-test.md, "The oscillations"), 4.9 ms at
@@ -195,6 +210,8 @@ pub fn summarize(rows: &[Row]) -> Summary {
         .unwrap();
     s.peak_deviator_raw = dev(raw);
     s.peak_strain_raw = e(raw);
+    s.peak_sigma_zz_raw = raw.sigma_zz_wall;
+    s.peak_sigma_xx_raw = raw.sigma_xx_wall;
     s.peak_window = PEAK_WINDOW;
     let es: Vec<f64> = rows.iter().map(e).collect();
     let devs: Vec<f64> = rows.iter().map(dev).collect();
@@ -251,7 +268,32 @@ pub fn summarize(rows: &[Row]) -> Summary {
         s.dilatancy_slope = b;
     }
     s.dilatancy_angle = dilatancy_angle(s.dilatancy_slope);
+    s.dilatancy_slope_steepest = steepest_slope(rows, e(min), STEEPEST_DILATANCY_WINDOW);
     s
+}
+
+/// The largest least-squares slope dε_v/de over any strain window of `window` whose start is a
+/// row at or after `from` (0 when less than one window of rows follows `from`).
+fn steepest_slope(rows: &[Row], from: f64, window: f64) -> f64 {
+    let pts: Vec<(f64, f64)> = (rows.iter())
+        .map(|r| (-r.strain_zz, r.strain_v))
+        .filter(|p| p.0 >= from)
+        .collect();
+    let mut best: Option<f64> = None;
+    let mut end = 0;
+    for start in 0..pts.len() {
+        let limit = pts[start].0 + WINDOW_SLACK * window;
+        while end < pts.len() && pts[end].0 <= limit {
+            end += 1;
+        }
+        if end == pts.len() && pts[end - 1].0 < pts[start].0 + window / WINDOW_SLACK {
+            break; // the rest is shorter than one window
+        }
+        if let Some((_, b)) = fit_line(&pts[start..end]) {
+            best = Some(best.map_or(b, |m: f64| m.max(b)));
+        }
+    }
+    best.unwrap_or(0.0)
 }
 
 /// `stored` (a run's summary.json) with its strain-derived parts recomputed from the run's rows

@@ -32,6 +32,27 @@ impl Stat {
         (self.n >= 2).then(|| t_975(self.n - 1) * self.se)
     }
 
+    /// Half the width of the 95 % prediction interval of **one further realisation**,
+    /// t_{0.975, n−1}·s·√(1 + 1/n): where a single run (the paper's, say) falls with 95 %
+    /// probability if it is drawn from the same population. `None` for fewer than two.
+    pub fn prediction_95(&self) -> Option<f64> {
+        (self.n >= 2).then(|| t_975(self.n - 1) * self.sd * (1.0 + 1.0 / self.n as f64).sqrt())
+    }
+
+    /// The prediction interval `[lo, hi]` of one realisation with `digits` decimals, or "–".
+    pub fn show_one(&self, digits: usize) -> String {
+        match self.prediction_95() {
+            Some(h) => format!(
+                "[{:.*}, {:.*}]",
+                digits,
+                self.mean - h,
+                digits,
+                self.mean + h
+            ),
+            None => "–".to_owned(),
+        }
+    }
+
     /// `mean ± half width (n)` with `digits` decimals, or the mean alone for one realisation.
     pub fn show(&self, digits: usize) -> String {
         match self.half_width_95() {
@@ -97,6 +118,9 @@ pub struct PointStats {
     pub initial_volumetric_slope: Stat,
     /// Dilatancy slope.
     pub dilatancy_slope: Stat,
+    /// The steepest dilatancy over 1 % of strain.
+    #[serde(default)]
+    pub dilatancy_slope_steepest: Stat,
     /// Area fraction after preparation: box average and bulk.
     pub area_fraction_prepared: Stat,
     pub area_fraction_bulk: Stat,
@@ -139,6 +163,7 @@ impl PointStats {
             critical_deviator: stat(|s| s.critical_deviator),
             initial_volumetric_slope: stat(|s| s.initial_volumetric_slope),
             dilatancy_slope: stat(|s| s.dilatancy_slope),
+            dilatancy_slope_steepest: stat(|s| s.dilatancy_slope_steepest),
             area_fraction_prepared: stat(|s| s.area_fraction_prepared),
             area_fraction_bulk: stat(|s| s.area_fraction_bulk),
             peak_sigma_xx: stat(|s| s.peak_sigma_xx),
@@ -210,6 +235,17 @@ pub struct FitInterval {
     /// p–q line (for comparison; `None` with fewer than three circles).
     pub friction_angle_deg_regression_se: Option<f64>,
     pub cohesion_regression_se: Option<f64>,
+    /// Where the fit to **one realisation per point** falls (a paper's single set of circles):
+    /// the 95 % prediction interval of φ (degrees) and of c (N/m) ([`one_realisation`]).
+    #[serde(default)]
+    pub friction_angle_deg_one_95: Option<[f64; 2]>,
+    #[serde(default)]
+    pub cohesion_one_95: Option<[f64; 2]>,
+    /// The standard deviation of φ (degrees) and c (N/m) of one realisation's fit.
+    #[serde(default)]
+    pub friction_angle_deg_one_sd: Option<f64>,
+    #[serde(default)]
+    pub cohesion_one_sd: Option<f64>,
 }
 
 /// Resamples of the bootstrap.
@@ -251,7 +287,86 @@ pub fn fit_interval(points: &[Vec<(f64, f64)>]) -> FitInterval {
     out.cohesion_sd = Some(Stat::of(&cs).sd);
     out.friction_angle_deg_95 = interval(&mut phis);
     out.cohesion_95 = interval(&mut cs);
+    if let (Some(whole), Some(one)) = (mohr_coulomb(&all), one_realisation(points)) {
+        let range = |centre: f64, half: f64| [centre - half, centre + half];
+        out.friction_angle_deg_one_sd = Some(one.phi_sd);
+        out.cohesion_one_sd = Some(one.c_sd);
+        out.friction_angle_deg_one_95 = Some(range(whole.friction_angle_deg, one.phi_half_95));
+        out.cohesion_one_95 = Some(range(whole.cohesion, one.c_half_95));
+    }
     out
+}
+
+/// The scatter of a fit to one realisation per point, the way a paper measures φ and c from
+/// one run at each pressure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OneRealisation {
+    /// Standard deviations of φ (degrees) and c (N/m) of a fit to one realisation per point.
+    pub phi_sd: f64,
+    pub c_sd: f64,
+    /// Half widths of the 95 % prediction intervals of φ and c: t_{0.975, ν}·√(Σ v_i (1 + 1/n_i)),
+    /// ν the Welch–Satterthwaite degrees of freedom (below).
+    pub phi_half_95: f64,
+    pub c_half_95: f64,
+}
+
+/// How a fit to one realisation per point scatters, to first order. Point i alone varies: its
+/// n_i realisations each fitted with every other point at its mean circle give the variance
+/// v_i that point i brings to φ (the sample variance of those n_i fits, divisor n_i − 1). One
+/// realisation per point then scatters with Σ v_i, and a further one falls about the fit to all
+/// realisations (whose own variance is Σ v_i / n_i) within t·√(Σ v_i (1 + 1/n_i)). The points
+/// weigh unequally (the extreme pressures lever the slope), so the degrees of freedom are
+/// Welch–Satterthwaite's ν = (Σ w_i)² / Σ w_i²/(n_i − 1), w_i = v_i (1 + 1/n_i), not the pooled
+/// Σ(n_i − 1): with one point dominant ν falls towards its n_i − 1 (pooled ones had covered
+/// only 90 % on constructed circles, tests/ensemble.rs). `None` unless there are two points
+/// or more, each with two realisations or more.
+pub fn one_realisation(points: &[Vec<(f64, f64)>]) -> Option<OneRealisation> {
+    if points.len() < 2 || points.iter().any(|p| p.len() < 2) {
+        return None;
+    }
+    let mean = |p: &[(f64, f64)]| {
+        let n = p.len() as f64;
+        (
+            p.iter().map(|c| c.0).sum::<f64>() / n,
+            p.iter().map(|c| c.1).sum::<f64>() / n,
+        )
+    };
+    let centres: Vec<(f64, f64)> = points.iter().map(|p| mean(p)).collect();
+    // Per point, the variances it brings to φ and to c and its weight n_i.
+    let mut parts = Vec::with_capacity(points.len());
+    let mut circles = centres.clone();
+    for (i, p) in points.iter().enumerate() {
+        let (mut phis, mut cs) = (Vec::new(), Vec::new());
+        for &c in p {
+            circles[i] = c;
+            let f = mohr_coulomb(&circles)?;
+            phis.push(f.friction_angle_deg);
+            cs.push(f.cohesion);
+        }
+        circles[i] = centres[i];
+        let var = |v: &[f64]| Stat::of(v).sd.powi(2);
+        parts.push((var(&phis), var(&cs), p.len()));
+    }
+    let spread = |pick: fn(&(f64, f64, usize)) -> f64| -> (f64, f64) {
+        let w = |q: &(f64, f64, usize)| pick(q) * (1.0 + 1.0 / q.2 as f64);
+        let total: f64 = parts.iter().map(w).sum();
+        let denominator: f64 = parts.iter().map(|q| w(q).powi(2) / (q.2 - 1) as f64).sum();
+        let dof = if denominator > 0.0 {
+            (total * total / denominator).floor().max(1.0) as usize
+        } else {
+            usize::MAX
+        };
+        let sd = parts.iter().map(pick).sum::<f64>().sqrt();
+        (sd, t_975(dof) * total.sqrt())
+    };
+    let (phi_sd, phi_half_95) = spread(|q| q.0);
+    let (c_sd, c_half_95) = spread(|q| q.1);
+    Some(OneRealisation {
+        phi_sd,
+        c_sd,
+        phi_half_95,
+        c_half_95,
+    })
 }
 
 /// The `q`-quantile of sorted `v` (linear between ranks).
@@ -345,6 +460,12 @@ pub struct Group {
     /// Its intervals: a bootstrap over each point's realisations, and the regression's errors.
     #[serde(default)]
     pub interval: FitInterval,
+    /// The same fit to the circles at each run's raw maximum of σzz − σxx instead of the
+    /// window's peak, with its intervals (`None` when a summary predates the raw circle).
+    #[serde(default)]
+    pub fit_raw: Option<MohrCoulomb>,
+    #[serde(default)]
+    pub interval_raw: Option<FitInterval>,
     /// Its points' pressures, N/m, and their dilatancy slopes over realisations.
     #[serde(default)]
     pub pressures: Vec<f64>,
