@@ -102,11 +102,13 @@ pub(crate) fn sweep(
                 }
                 if let (Some(raw), Some(iv)) = (&g.fit_raw, &g.interval_raw) {
                     println!(
-                        "    at the raw maxima: φ = {:6.2}°{}  c = {:.3} N/m{}",
+                        "    at the raw maxima: φ = {:6.2}°{}  c = {:.3} N/m{}  (against the window's: Δφ{}, Δc{})",
                         raw.friction_angle_deg,
                         ci(iv.friction_angle_deg_95),
                         raw.cohesion,
-                        ci(iv.cohesion_95)
+                        ci(iv.cohesion_95),
+                        ci(g.raw_minus_window_phi_95),
+                        ci(g.raw_minus_window_c_95)
                     );
                 }
             }

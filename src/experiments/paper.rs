@@ -146,10 +146,14 @@ fn cohesion_one(g: &Group) -> String {
 /// The fit at the runs' raw maxima (the paper's arrows), with its bootstrap interval.
 fn angle_raw(g: &Group) -> Option<(String, String)> {
     let (fit, iv) = (g.fit_raw.as_ref()?, g.interval_raw.as_ref()?);
-    let mean = match iv.friction_angle_deg_95 {
+    let mut mean = match iv.friction_angle_deg_95 {
         Some([lo, hi]) => format!("{:.1}° [{lo:.1}, {hi:.1}]", fit.friction_angle_deg),
         None => format!("{:.1}°", fit.friction_angle_deg),
     };
+    if let Some([lo, hi]) = g.raw_minus_window_phi_95 {
+        let d = fit.friction_angle_deg - g.fit.friction_angle_deg;
+        mean += &format!(", {d:+.1}° [{lo:+.1}, {hi:+.1}] against the window's peaks");
+    }
     let one = match iv.friction_angle_deg_one_95 {
         Some([lo, hi]) => format!("[{lo:.1}°, {hi:.1}°]"),
         None => "–".to_owned(),

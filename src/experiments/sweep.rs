@@ -443,6 +443,10 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
             let has_raw = raw.iter().flatten().all(|&(lo, hi)| hi > lo && lo > 0.0);
             let flat_raw: Vec<(f64, f64)> = raw.iter().flatten().copied().collect();
             let fit_raw = has_raw.then(|| analysis::mohr_coulomb(&flat_raw)).flatten();
+            let raw_delta = match fit_raw {
+                Some(_) => crate::measure::sensitivity::bootstrap_difference(&by_point, &raw),
+                None => (None, None),
+            };
             // A tangent needs two pressures: the realisations of one point scatter about one
             // circle, and a line through them is noise (a friction sweep at one p has no fit).
             if by_point.len() < 2 {
@@ -463,6 +467,8 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                 fit,
                 interval: fit_interval(&by_point),
                 interval_raw: fit_raw.as_ref().map(|_| fit_interval(&raw)),
+                raw_minus_window_phi_95: raw_delta.0,
+                raw_minus_window_c_95: raw_delta.1,
                 fit_raw,
                 pressures: mine.iter().map(|p| p.pressure).collect(),
                 dilatancy_slope: mine.iter().map(|p| p.dilatancy_slope).collect(),

@@ -466,6 +466,12 @@ pub struct Group {
     pub fit_raw: Option<MohrCoulomb>,
     #[serde(default)]
     pub interval_raw: Option<FitInterval>,
+    /// φ (degrees) and c (N/m) at the raw maxima minus at the window's peaks, 95 % intervals
+    /// of a bootstrap paired by run (both circles of a run enter a resample together).
+    #[serde(default)]
+    pub raw_minus_window_phi_95: Option<[f64; 2]>,
+    #[serde(default)]
+    pub raw_minus_window_c_95: Option<[f64; 2]>,
     /// Its points' pressures, N/m, and their dilatancy slopes over realisations.
     #[serde(default)]
     pub pressures: Vec<f64>,

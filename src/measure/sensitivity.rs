@@ -75,7 +75,7 @@ fn delta(
 /// 95 % intervals of φ_b − φ_a (degrees) and c_b − c_a from resampling each point's
 /// realisations of both groups (paired by seed when the shapes match).
 #[allow(clippy::type_complexity)]
-fn bootstrap_difference(
+pub fn bootstrap_difference(
     a: &[Vec<(f64, f64)>],
     b: &[Vec<(f64, f64)>],
 ) -> (Option<[f64; 2]>, Option<[f64; 2]>) {
