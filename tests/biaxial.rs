@@ -282,7 +282,8 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
     // the system-size studies) and 10 % of strain.
     let out = scratch("paper-tiny");
     let stop = AtomicBool::new(false);
-    let table = dem::experiments::paper::run(&data("paper-tiny"), &out, None, &stop).unwrap();
+    let table =
+        dem::experiments::paper::run(&data("paper-tiny"), &out, None, false, &stop).unwrap();
     assert_eq!(
         std::fs::read_to_string(out.join("agreement.md")).unwrap(),
         table
@@ -383,6 +384,15 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
     }
     let bytes = std::fs::read(out.join("fig5-mohr-cohesion").join("cohesion.png")).unwrap();
     assert!(bytes.starts_with(b"\x89PNG"));
+    // `dem paper --figures` on the same folder: the five figure sweeps' runs are done, and its
+    // table is the full one's up to the studies.
+    let figures =
+        dem::experiments::paper::run(&data("paper-tiny"), &out, None, true, &stop).unwrap();
+    assert!(
+        table.starts_with(&figures) && !figures.contains("\n## "),
+        "{figures}"
+    );
+    assert!(table.len() > figures.len() + 200);
     // A friction sweep at one pressure has no tangent to fit: its realisations scatter about one
     // circle per μ.
     let friction: dem::measure::ensemble::Fits = serde_json::from_str(
@@ -516,4 +526,45 @@ fn with_cohesion_in_the_preparation_some_contacts_of_the_relaxed_packing_pull_an
         "no contact pulls after a cohesive preparation"
     );
     assert_eq!(pulling(&mut plain), 0, "a cohesionless preparation pulls");
+}
+
+#[test]
+fn a_packing_prepared_under_gravity_relaxes_with_its_box_stress_above_p_by_the_weight_it_carries() {
+    // Under gravity the box-averaged σzz exceeds the top wall's p by −Σ m_i (z_i − z0) g_z / A
+    // (half the weight per width for a uniform column), while the stress walls sit at p. With
+    // 20 g the weight per width is about 10 % of p: a preparation that asked σ̄zz = p within
+    // 1 % never relaxed (fig5's kc = 0 runs under 9.81 m/s² stopped at 5.4 % off at 20 N/m).
+    let g = 20.0 * 9.81;
+    let base = std::fs::read_to_string(data("paper-tiny/biaxial-mu0.toml")).unwrap();
+    let text = base.replace(
+        "max_overlap = 0.4\n",
+        &format!("max_overlap = 0.4\ngravity = [0.0, {:?}]\n", -g),
+    );
+    assert_ne!(text, base);
+    let dir = scratch("gravity-prep");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, &text).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    let p = s.spec.biaxial.as_ref().unwrap().pressure;
+    let w = biaxial::prepared(&s, &dir.join("cache"), &dem::engine::diagnostics::NEVER).unwrap();
+    let b = measure_box(&w, dem::model::walls::BoxWalls::default());
+    let parts = &w.particles;
+    let z0 = w.walls[2].point().y;
+    let moment: f64 = (0..parts.len())
+        .map(|i| parts.mass[i] * (parts.pos[i].y - z0))
+        .sum();
+    let overburden = moment * g / (b.width * b.height);
+    assert!(
+        overburden > 0.04 * p,
+        "the weight matters here: {overburden} N/m on p = {p} N/m"
+    );
+    assert!((b.wall_zz - p).abs() < 0.01 * p && (b.wall_xx - p).abs() < 0.01 * p);
+    assert!(
+        (b.stress.zz - p - overburden).abs() < 0.01 * p,
+        "σ̄zz = {}, p + overburden = {}",
+        b.stress.zz,
+        p + overburden
+    );
+    assert!((b.stress.xx - p).abs() < 0.01 * p, "σ̄xx = {}", b.stress.xx);
 }

@@ -105,6 +105,10 @@ pub enum Command {
         /// Realisations of every run, over the sweep files' `seeds`.
         #[arg(long, value_parser = at_least_one::<u32>)]
         seeds: Option<u32>,
+        /// Only the five figure sweeps: the agreement table without the sensitivity, cohesion
+        /// and size studies that explain its differences (about 1.8 h against 4.9 h on 2 cores).
+        #[arg(long)]
+        figures: bool,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,

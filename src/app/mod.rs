@@ -108,8 +108,9 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             scenarios,
             out,
             seeds,
+            figures,
             threads,
-        } => run::paper(&scenarios, &out, seeds, threads),
+        } => run::paper(&scenarios, &out, seeds, figures, threads),
         Command::Study { which, out } => run::study(which, &out),
         Command::Bench {
             n,

@@ -127,12 +127,14 @@ pub(crate) fn paper(
     scenarios: &Path,
     out: &Path,
     seeds: Option<u32>,
+    figures: bool,
     threads: Option<usize>,
 ) -> anyhow::Result<ExitCode> {
     let stop = install_ctrlc();
     let pool = thread_pool(threads)?;
     let started = std::time::Instant::now();
-    let table = pool.install(|| crate::experiments::paper::run(scenarios, out, seeds, &stop))?;
+    let table =
+        pool.install(|| crate::experiments::paper::run(scenarios, out, seeds, figures, &stop))?;
     print!("{table}");
     eprintln!(
         "wrote {}/agreement.md; figures in {}/<sweep>/*.png ({:.0} s)",

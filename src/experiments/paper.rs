@@ -26,15 +26,25 @@ pub const SWEEPS: [&str; 10] = [
     "sensitivity-mu0",
 ];
 
-/// Runs every figure sweep (all at once, all cores) into `out/<sweep>/` and returns the
-/// agreement table (markdown), also written to `out/agreement.md`.
+/// The five figure sweeps: the first of [`SWEEPS`] (`dem paper --figures`).
+pub const FIGURE_SWEEPS: usize = 5;
+
+/// Runs every sweep of [`SWEEPS`] (all at once, all cores), or with `figures_only` the five
+/// figure sweeps alone (the agreement table without the studies that explain it: about 1.8 h
+/// against 4.9 h here), into `out/<sweep>/` and returns the agreement table (markdown), also
+/// written to `out/agreement.md`.
 pub fn run(
     dir: &Path,
     out: &Path,
     seeds: Option<u32>,
+    figures_only: bool,
     stop: &AtomicBool,
 ) -> anyhow::Result<String> {
-    let sweeps: Vec<sweep::Sweep> = SWEEPS
+    let names = match figures_only {
+        true => &SWEEPS[..FIGURE_SWEEPS],
+        false => &SWEEPS[..],
+    };
+    let sweeps: Vec<sweep::Sweep> = names
         .iter()
         .map(|s| sweep::load_with_seeds(&dir.join(format!("{s}.toml")), seeds))
         .collect::<anyhow::Result<_>>()?;
@@ -45,7 +55,7 @@ pub fn run(
     let cache = out.join("preparations");
     sweeps
         .par_iter()
-        .zip(SWEEPS.par_iter())
+        .zip(names.par_iter())
         .zip(owned.par_iter())
         .try_for_each(|((s, name), mine)| {
             sweep::run_members(s, &out.join(name), Some(&cache), mine, false, stop).map(|_| ())
@@ -53,7 +63,7 @@ pub fn run(
     // 2. The fits, every run being done.
     let fits: Vec<Fits> = sweeps
         .iter()
-        .zip(SWEEPS.iter())
+        .zip(names.iter())
         .map(|(s, name)| {
             let r = sweep::run(s, &out.join(name), Some(&cache), None, stop)?;
             r.fits

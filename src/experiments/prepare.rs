@@ -114,15 +114,20 @@ pub fn compress_box(
         let e = world.energies();
         ratio = (e.kinetic + e.rotational) / e.elastic.max(f64::MIN_POSITIVE);
         // Static equilibrium: the wall stresses equal p, and so does the stress averaged over
-        // the box from the contacts (which differs from the walls' while the packing breathes).
+        // the box from the contacts (which differs from the walls' while the packing breathes),
+        // but for the weight it carries (`overburden`: 0 without gravity).
         let b = crate::measure::box_state::measure_box(world, walls);
-        stress_error = [b.wall_xx, b.wall_zz, b.stress.xx, b.stress.zz]
-            .iter()
-            .map(|v| (v - c.pressure).abs() / c.pressure)
-            .fold(0.0, f64::max);
-        let near = |v: f64| (v - c.pressure).abs() < c.stress_tolerance * c.pressure;
-        let ok_stress =
-            near(b.wall_xx) && near(b.wall_zz) && near(b.stress.xx) && near(b.stress.zz);
+        let (wxx, wzz) = overburden(world, walls, b.width * b.height);
+        let off = [
+            (b.wall_xx, 0.0),
+            (b.wall_zz, 0.0),
+            (b.stress.xx, wxx),
+            (b.stress.zz, wzz),
+        ]
+        .map(|(v, w)| (v - c.pressure - w).abs());
+        stress_error = off.iter().map(|d| d / c.pressure).fold(0.0, f64::max);
+        // (v − p − 0) is v − p to the bit: without gravity the test is the one before it.
+        let ok_stress = off.iter().all(|&d| d < c.stress_tolerance * c.pressure);
         if ratio < c.kinetic_ratio && ok_stress {
             break true;
         }
@@ -152,4 +157,26 @@ fn fixed(
         stress_error,
         interrupted,
     }
+}
+
+/// What the disks' weight adds to the box-averaged stress in static equilibrium, (xx, zz), N/m.
+/// Each disk's forces balance m_i g; summing r_i ⊗ (forces) over the disks turns the contacts
+/// into the box's virial and leaves the walls' moments and −Σ m_i r_i ⊗ g. With the stress
+/// walls (right, top) at p and the fixed ones (left, bottom) at the origin of the moments,
+/// σ̄zz = p − Σ m_i (z_i − z0) g_z / A and σ̄xx = p − Σ m_i (x_i − x0) g_x / A: under g = −9.81 ẑ
+/// a column of the paper's 0.02 kg in a box 0.088 m wide carries half its weight per width,
+/// about 1.1 N/m, on average (5 % of p = 20 N/m, which the 1 % tolerance would never meet).
+fn overburden(world: &World, walls: BoxWalls, area: f64) -> (f64, f64) {
+    let g = world.settings.gravity;
+    if g == glam::DVec2::ZERO {
+        return (0.0, 0.0);
+    }
+    let origin = glam::DVec2::new(
+        world.walls[walls.left].point().x,
+        world.walls[walls.bottom].point().y,
+    );
+    let p = &world.particles;
+    let moment = (p.pos.iter().zip(&p.mass))
+        .fold(glam::DVec2::ZERO, |m, (r, &mass)| m + mass * (*r - origin));
+    (-moment.x * g.x / area, -moment.y * g.y / area)
 }
