@@ -127,6 +127,8 @@ fn a_packing_that_compacts_to_the_end_has_the_slope_of_its_last_four_percent() {
         "{}",
         s.dilatancy_slope
     );
+    // Nothing follows the minimum: no steepest dilatancy either (not a slope of a few rows).
+    assert_eq!(s.dilatancy_slope_steepest, 0.0);
 }
 
 #[test]
@@ -174,22 +176,4 @@ fn the_steepest_dilatancy_is_the_slope_of_the_curves_steepest_percent_and_the_ra
     // The window's peak is not the spike: a flat curve with one row 87 N/m high moves its
     // 101-row mean by under 1 N/m.
     assert!(s.peak_deviator < 51.0, "{}", s.peak_deviator);
-}
-
-#[test]
-fn a_curve_shorter_than_one_window_after_its_minimum_has_no_steepest_dilatancy() {
-    let rows: Vec<Row> = (0..=1500)
-        .map(|k| {
-            let e = k as f64 * 1e-4;
-            Row {
-                time: e,
-                strain_zz: -e,
-                strain_v: -0.1 * e,
-                sigma_xx_wall: 100.0,
-                sigma_zz_wall: 150.0,
-                ..Default::default()
-            }
-        })
-        .collect();
-    assert_eq!(summarize(&rows).dilatancy_slope_steepest, 0.0);
 }
