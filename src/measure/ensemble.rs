@@ -7,6 +7,10 @@
 //! each pressure keeps that scatter as it is (a point's spread may differ from another's); the
 //! least-squares residuals would mix it with any curvature of the envelope between pressures.
 //! The regression's standard error is reported beside it for comparison.
+//!
+//! Beside the intervals of the mean, the prediction intervals of **one** realisation
+//! ([`Stat::prediction_95`], [`one_realisation`]): a paper's number is one run, and it is to be
+//! judged against where one run falls, not against where the mean of several is.
 
 use serde::{Deserialize, Serialize};
 
