@@ -2,6 +2,25 @@
 
 use dem::measure::analysis::{mohr_coulomb, summarize, Row};
 
+/// Rows on the grid e = k·10⁻⁴, k = 0 … 1500 (15 % of compression): `at(k, e)` gives
+/// (ε_v, σxx, σzz) of row k.
+fn rows_on_grid(at: impl Fn(usize, f64) -> (f64, f64, f64)) -> Vec<Row> {
+    (0..=1500)
+        .map(|k| {
+            let e = k as f64 * 1e-4;
+            let (strain_v, sigma_xx_wall, sigma_zz_wall) = at(k, e);
+            Row {
+                time: e,
+                strain_zz: -e,
+                strain_v,
+                sigma_xx_wall,
+                sigma_zz_wall,
+                ..Default::default()
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn the_mohr_coulomb_fit_recovers_the_tangent_of_circles_built_on_it() {
     // Circles tangent to τ = c + σ tan φ: for confining σ3 the peak σ1 satisfies
@@ -30,30 +49,19 @@ fn the_mohr_coulomb_fit_recovers_the_tangent_of_circles_built_on_it() {
 #[test]
 fn the_summary_reads_peak_slopes_and_plateau_off_the_curves() {
     // ε_v = −0.59 e up to e = 0.01, then +0.4 per unit strain; deviator peaks at e = 0.03.
-    let rows: Vec<Row> = (0..=1500)
-        .map(|k| {
-            let e = k as f64 * 1e-4;
-            let ev = if e < 0.01 {
-                -0.59 * e
-            } else {
-                -0.0059 + 0.4 * (e - 0.01)
-            };
-            let dev = if e < 0.03 {
-                100.0 * e / 0.03
-            } else {
-                (100.0 - 1000.0 * (e - 0.03)).max(60.0)
-            };
-            Row {
-                time: e,
-                strain_zz: -e,
-                strain_xx: 0.0,
-                strain_v: ev,
-                sigma_xx_wall: 100.0,
-                sigma_zz_wall: 100.0 + dev,
-                ..Default::default()
-            }
-        })
-        .collect();
+    let rows = rows_on_grid(|_, e| {
+        let ev = if e < 0.01 {
+            -0.59 * e
+        } else {
+            -0.0059 + 0.4 * (e - 0.01)
+        };
+        let dev = if e < 0.03 {
+            100.0 * e / 0.03
+        } else {
+            (100.0 - 1000.0 * (e - 0.03)).max(60.0)
+        };
+        (ev, 100.0, 100.0 + dev)
+    });
     let s = summarize(&rows);
     assert!((s.peak_deviator_raw - 100.0).abs() < 1e-9 && (s.peak_strain_raw - 0.03).abs() < 1e-9);
     // The peak of the window average: a triangle rising at a = 100/0.03 and falling at b = 1000
@@ -107,19 +115,7 @@ fn a_packing_that_compacts_to_the_end_has_the_slope_of_its_last_four_percent() {
     // ε_v = −0.1 e throughout: the least volume is the last row, and the dilatancy window is
     // the last 4 % of compression, where the slope is −0.1 (one run of fig4 had its minimum at
     // 14 % of 15 % and a slope of 2.4 from the three rows after it).
-    let rows: Vec<Row> = (0..=1500)
-        .map(|k| {
-            let e = k as f64 * 1e-4;
-            Row {
-                time: e,
-                strain_zz: -e,
-                strain_v: -0.1 * e,
-                sigma_xx_wall: 100.0,
-                sigma_zz_wall: 150.0,
-                ..Default::default()
-            }
-        })
-        .collect();
+    let rows = rows_on_grid(|_, e| (-0.1 * e, 100.0, 150.0));
     let s = summarize(&rows);
     assert!((s.strain_at_min_volume - 0.15).abs() < 1e-9);
     assert!(
@@ -147,19 +143,10 @@ fn the_steepest_dilatancy_is_the_slope_of_the_curves_steepest_percent_and_the_ra
             0.010 + 0.1 * (e - 0.06)
         }
     };
-    let rows: Vec<Row> = (0..=1500)
-        .map(|k| {
-            let e = k as f64 * 1e-4;
-            Row {
-                time: e,
-                strain_zz: -e,
-                strain_v: ev(e),
-                sigma_xx_wall: 100.0 + if k == 800 { 3.0 } else { 0.0 },
-                sigma_zz_wall: 150.0 + if k == 800 { 90.0 } else { 0.0 },
-                ..Default::default()
-            }
-        })
-        .collect();
+    let rows = rows_on_grid(|k, e| match k {
+        800 => (ev(e), 103.0, 240.0),
+        _ => (ev(e), 100.0, 150.0),
+    });
     let s = summarize(&rows);
     assert!(
         (s.dilatancy_slope_steepest - 0.6).abs() < 1e-9,

@@ -2,7 +2,7 @@
 //! bulk area fraction, on constructed data with known answers.
 
 use dem::measure::box_state::{bulk_area_fraction, lens_area};
-use dem::measure::ensemble::{fit_interval, one_realisation, Group, Stat};
+use dem::measure::ensemble::{fit_interval, one_realisation, Group, SplitMix, Stat};
 use dem::measure::sensitivity::sensitivity;
 use dem::model::particles::Particles;
 use dem::model::walls::box_walls;
@@ -62,19 +62,16 @@ fn the_bootstrap_interval_of_circles_on_one_tangent_is_that_tangent() {
     assert!(exact.friction_angle_deg_regression_se.unwrap() < 1e-9);
 }
 
-/// A small normal generator (Box–Muller on SplitMix64), seeded, for the coverage tests.
-struct Normal(u64);
+/// A small normal generator (Box–Muller on the crate's SplitMix64), seeded, for the coverage
+/// tests.
+struct Normal(SplitMix);
 
 impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    fn new(seed: u64) -> Normal {
+        Normal(SplitMix(seed))
     }
     fn next(&mut self) -> f64 {
-        let (u, v) = (self.uniform().max(1e-300), self.uniform());
+        let (u, v) = (self.0.uniform().max(1e-300), self.0.uniform());
         (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
     }
 }
@@ -84,7 +81,7 @@ fn one_further_realisation_falls_in_the_prediction_interval_95_times_in_100() {
     // Four realisations of a normal quantity, then a fifth: over 20 000 trials the fifth lies
     // in the four's prediction interval 95 % of the time (binomial sd 0.15 %), where the
     // interval of the mean holds it far less often.
-    let mut g = Normal(7);
+    let mut g = Normal::new(7);
     let (mut inside, mut inside_mean, trials) = (0, 0, 20_000);
     for _ in 0..trials {
         let s = Stat::of(&[g.next(), g.next(), g.next(), g.next()]);
@@ -108,7 +105,7 @@ fn a_fit_to_one_realisation_per_pressure_falls_in_its_prediction_interval_95_tim
     // hold as often: its interval is for the mean.
     let phi = 25f64.to_radians();
     let ideal = |s3: f64| s3 * (1.0 + phi.sin()) / (1.0 - phi.sin());
-    let mut g = Normal(11);
+    let mut g = Normal::new(11);
     let mut draw = |s3: f64| {
         let s1 = ideal(s3);
         (s3, s1 + 0.05 * (s1 - s3) * g.next())

@@ -8,7 +8,8 @@ use std::sync::atomic::AtomicBool;
 use rayon::prelude::*;
 
 use crate::experiments::sweep;
-use crate::measure::ensemble::{Fits, Group};
+use crate::measure::analysis::MohrCoulomb;
+use crate::measure::ensemble::{FitInterval, Fits, Group};
 use crate::measure::ensemble::{PointStats, Stat};
 
 /// The figure sweeps, the sensitivity study, the cohesion protocols, the system size at μ = 0.5
@@ -127,23 +128,28 @@ fn point<'a>(f: &'a Fits, name: &str) -> Option<&'a PointStats> {
     f.points.iter().find(|p| p.name == name)
 }
 
-/// `φ [lo, hi]` or `φ ± sd`, from a group's fit and its bootstrap.
-fn angle(g: &Group) -> String {
-    match g.interval.friction_angle_deg_95 {
-        Some([lo, hi]) => format!("{:.1}° [{lo:.1}, {hi:.1}]", g.fit.friction_angle_deg),
-        None => format!(
-            "{:.1}° (one realisation per point)",
-            g.fit.friction_angle_deg
-        ),
+/// `φ [lo, hi]`, from a fit and its bootstrap.
+fn angle_of(fit: &MohrCoulomb, iv: &FitInterval) -> String {
+    match iv.friction_angle_deg_95 {
+        Some([lo, hi]) => format!("{:.1}° [{lo:.1}, {hi:.1}]", fit.friction_angle_deg),
+        None => format!("{:.1}° (one realisation per point)", fit.friction_angle_deg),
     }
 }
 
-/// `[lo, hi]` of one realisation per point's fit (φ, degrees), or "–".
-fn angle_one(g: &Group) -> String {
-    match g.interval.friction_angle_deg_one_95 {
+/// `[lo°, hi°]` of one realisation per point's φ, or "–".
+fn angle_one_of(iv: &FitInterval) -> String {
+    match iv.friction_angle_deg_one_95 {
         Some([lo, hi]) => format!("[{lo:.1}°, {hi:.1}°]"),
         None => "–".to_owned(),
     }
+}
+
+fn angle(g: &Group) -> String {
+    angle_of(&g.fit, &g.interval)
+}
+
+fn angle_one(g: &Group) -> String {
+    angle_one_of(&g.interval)
 }
 
 fn cohesion_one(g: &Group) -> String {
@@ -153,22 +159,16 @@ fn cohesion_one(g: &Group) -> String {
     }
 }
 
-/// The fit at the runs' raw maxima (the paper's arrows), with its bootstrap interval.
+/// The fit at the runs' raw maxima (the paper's arrows) with its interval and its difference
+/// to the window's fit, and where one realisation of it falls.
 fn angle_raw(g: &Group) -> Option<(String, String)> {
     let (fit, iv) = (g.fit_raw.as_ref()?, g.interval_raw.as_ref()?);
-    let mut mean = match iv.friction_angle_deg_95 {
-        Some([lo, hi]) => format!("{:.1}° [{lo:.1}, {hi:.1}]", fit.friction_angle_deg),
-        None => format!("{:.1}°", fit.friction_angle_deg),
-    };
+    let mut mean = angle_of(fit, iv);
     if let Some([lo, hi]) = g.raw_minus_window_phi_95 {
         let d = fit.friction_angle_deg - g.fit.friction_angle_deg;
         mean += &format!(", {d:+.1}° [{lo:+.1}, {hi:+.1}] against the window's peaks");
     }
-    let one = match iv.friction_angle_deg_one_95 {
-        Some([lo, hi]) => format!("[{lo:.1}°, {hi:.1}°]"),
-        None => "–".to_owned(),
-    };
-    Some((mean, one))
+    Some((mean, angle_one_of(iv)))
 }
 
 fn cohesion(g: &Group) -> String {

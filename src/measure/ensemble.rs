@@ -411,7 +411,7 @@ fn regression_errors(circles: &[(f64, f64)]) -> Option<(f64, f64)> {
 }
 
 /// SplitMix64: a small, fixed-seed generator, so that a sweep's intervals are reproducible.
-pub(crate) struct SplitMix(pub(crate) u64);
+pub struct SplitMix(pub u64);
 
 impl SplitMix {
     fn next(&mut self) -> u64 {
@@ -425,6 +425,11 @@ impl SplitMix {
     /// Uniform in 0..n (n ≥ 1; the modulo's bias is below 2⁻⁵⁰ for the counts used).
     pub(crate) fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize
+    }
+
+    /// Uniform in [0, 1), from the top 53 bits.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
