@@ -129,6 +129,41 @@ fn a_corner_to_corner_band_and_one_that_ends_on_two_adjacent_walls_are_found() {
 }
 
 #[test]
+fn a_layer_sliding_along_a_free_surface_is_not_a_band_but_the_same_layer_inside_the_packing_is() {
+    // A band is shear between two blocks of material. The top four rows sliding over the rest,
+    // with nothing above them, is the material's edge moving (the last disks of a settling
+    // scene): localised, with no band. The same layer twelve rows deeper is a band.
+    let (x0, radius) = packing(60, 3);
+    let side = 60.0 * D;
+    let width = 4.0 * D;
+    let mut r = Lcg(11);
+    for (depth, inside) in [(2.0 * D, false), (14.0 * D, true)] {
+        let point = DVec2::new(0.5 * side, side - depth);
+        let x: Vec<DVec2> = x0
+            .iter()
+            .map(|&p| p + band(p, 0.0, point, width, 0.05) + noise(&mut r, 1e-3 * D))
+            .collect();
+        let d = detect(&x0, &x, &radius);
+        if inside {
+            let b = only_band(&d);
+            assert!(b.angle_to(0.0) < 1.0, "angle {}", b.angle);
+            assert!(off_line(&b, point) < 1.0 * D);
+            // Twelve rows above its upper edge, the rest below its lower one.
+            assert!(
+                (b.side_depth / (12.0 * D) - 1.0).abs() < 0.15,
+                "depth beyond the thinner side {} d",
+                b.side_depth / D
+            );
+        } else {
+            assert!(
+                matches!(d, Detection::Diffuse { index } if index > 0.5),
+                "the surface layer is localised, and not a band: {d:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn an_affine_deformation_has_no_band() {
     let (x0, radius) = packing(60, 3);
     let mut r = Lcg(9);

@@ -31,8 +31,10 @@
 //!    uniform shear between rigid sides the half maximum lies on the band's edges whatever the
 //!    coarse-graining, so the FWHM is the band's width.
 //! 4. **Is it a band?** ([`Band::significant`]) It carries at least [`MIN_SHARE`] of the shear
-//!    and [`CONCENTRATED`] times its share of the area, runs three widths long or more, and
-//!    reaches half its maximum along at least half its chord. Otherwise the increment is
+//!    and [`CONCENTRATED`] times its share of the area, runs three widths long or more,
+//!    reaches half its maximum along at least half its chord, and has material beyond both
+//!    its edges (a mean depth of [`MIN_SIDE_DEPTH`] of its width; a free surface's moving layer
+//!    has none above it). Otherwise the increment is
 //!    [`Detection::Diffuse`] (localised, no line) or [`Detection::Homogeneous`].
 //! 5. **A second band**: the search again without the particles within one width of the
 //!    first; kept when it is a band too and crosses the first at 20° or more.
@@ -63,6 +65,14 @@ pub const MIN_DOMAIN: f64 = 12.0;
 pub const CONCENTRATED: f64 = 1.5;
 /// Least share of the increment's shear a band carries.
 pub const MIN_SHARE: f64 = 0.2;
+/// Least mean depth of material beyond each edge of a band, in band widths: a band is shear
+/// between two blocks of material, so each side must hold some. A ridge of γ with (almost)
+/// nothing beyond it is the edge of the material moving: the last disks settling on a free
+/// surface (a tenth of a width above it in the test's layer), a layer running down a heap's
+/// face. A quarter of a width keeps every band of the paper sweeps' runs: the 10 483 bands of
+/// their series.csv (2026-12-23) keep at least 0.52 widths on their thinner side, counted over
+/// the box; a band from corner to corner a third of the box wide keeps 0.46.
+pub const MIN_SIDE_DEPTH: f64 = 0.25;
 
 /// One band: a line through the domain with a width.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,17 +96,21 @@ pub struct Band {
     pub standout: f64,
     /// The band's share of the shear over its share of the area.
     pub concentration: f64,
+    /// Mean depth of the material beyond the band's edges on its thinner side, m: the area of
+    /// the particles there over the chord's length and the domain's area fraction.
+    pub side_depth: f64,
 }
 
 impl Band {
     /// A band, not a streak: it carries at least [`MIN_SHARE`] of the shear and
     /// [`CONCENTRATED`] times its share of the area, runs at least three widths long, and
-    /// along half its chord or more.
+    /// along half its chord or more, with material beyond both edges ([`MIN_SIDE_DEPTH`]).
     pub fn significant(&self) -> bool {
         self.share >= MIN_SHARE
             && self.concentration >= CONCENTRATED
             && (self.ends[1] - self.ends[0]).length() >= 3.0 * self.width
             && self.coverage >= 0.5
+            && self.side_depth >= MIN_SIDE_DEPTH * self.width
     }
 
     /// The acute angle between the band and a direction at `angle` degrees, in [0, 90].

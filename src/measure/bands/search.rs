@@ -227,6 +227,20 @@ pub(super) fn best_band(f: &Field, use_: &[bool], total: f64) -> Option<Band> {
         width,
         pk.median + 0.5 * (pk.value - pk.median),
     );
+    // The material beyond each edge, as a mean depth along the chord: its particles' area over
+    // the chord and the domain's area fraction (the particles' area over their centres' box).
+    let (mut above, mut below) = (0.0f64, 0.0f64);
+    for (p, a) in f.pos.iter().zip(&f.area) {
+        let s = (*p - mid).dot(normal);
+        if s > 0.5 * width {
+            above += a;
+        } else if s < -0.5 * width {
+            below += a;
+        }
+    }
+    let span = f.hi - f.lo;
+    let fill = all_area / (span.x * span.y).max(1e-300);
+    let chord = (ends[1] - ends[0]).length().max(1e-300);
     Some(Band {
         angle,
         centre: mid,
@@ -237,6 +251,7 @@ pub(super) fn best_band(f: &Field, use_: &[bool], total: f64) -> Option<Band> {
         coverage,
         standout,
         concentration: (carried / total) / (band_area / all_area).max(1e-300),
+        side_depth: above.min(below) / (chord * fill),
     })
 }
 
