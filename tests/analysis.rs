@@ -164,3 +164,49 @@ fn the_steepest_dilatancy_is_the_slope_of_the_curves_steepest_percent_and_the_ra
     // 101-row mean by under 1 N/m.
     assert!(s.peak_deviator < 51.0, "{}", s.peak_deviator);
 }
+
+#[test]
+fn the_box_averaged_circle_is_the_materials_peak_whatever_the_moving_wall_adds_to_it() {
+    // The material: σxx = p and a deviator that rises to a plateau on the tangent of φ = 10°
+    // (cohesionless) over e = 3–6 %. The top wall reads it plus the force that accelerates the
+    // packing under the cosine drive, proportional to p at a fixed inertial number and largest
+    // at the start: 0.2 p cos(π e / 0.15).
+    let phi = 10f64.to_radians();
+    let plateau = |p: f64| p * 2.0 * phi.sin() / (1.0 - phi.sin());
+    let mut material = Vec::new();
+    let mut walls = Vec::new();
+    for p in [20.0, 100.0, 500.0] {
+        let rows: Vec<Row> = (0..=1500)
+            .map(|k| {
+                let e = k as f64 * 1e-4;
+                let dev = plateau(p) * (e / 0.03).min(1.0) * if e > 0.06 { 0.8 } else { 1.0 };
+                let inertia = 0.2 * p * (std::f64::consts::PI * e / 0.15).cos();
+                Row {
+                    time: e,
+                    strain_zz: -e,
+                    sigma_xx: p,
+                    sigma_zz: p + dev,
+                    sigma_xx_wall: p,
+                    sigma_zz_wall: p + dev + inertia,
+                    ..Default::default()
+                }
+            })
+            .collect();
+        let s = summarize(&rows);
+        material.push((s.peak_sigma_xx_box, s.peak_sigma_zz_box));
+        walls.push((s.peak_sigma_xx, s.peak_sigma_zz));
+    }
+    let boxed = mohr_coulomb(&material).unwrap();
+    assert!(
+        (boxed.friction_angle_deg - 10.0).abs() < 1e-9 && boxed.cohesion.abs() < 1e-9,
+        "the box-averaged stress gives the material's φ = {}°, c = {}",
+        boxed.friction_angle_deg,
+        boxed.cohesion
+    );
+    let wall = mohr_coulomb(&walls).unwrap();
+    assert!(
+        wall.friction_angle_deg > boxed.friction_angle_deg + 2.0,
+        "the moving wall reads the packing's inertia as friction: {}°",
+        wall.friction_angle_deg
+    );
+}

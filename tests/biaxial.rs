@@ -303,6 +303,14 @@ fn the_paper_pipeline_on_a_tiny_box_gives_every_quantity_with_an_interval() {
             "friction angle, μ = 0, circles at each run's raw maximum",
             "[",
         ),
+        (
+            "friction angle, μ = 0.5, circles of the box-averaged stress",
+            "[",
+        ),
+        (
+            "friction angle, μ = 0, circles of the box-averaged stress",
+            "[",
+        ),
         ("steepest dilatancy over 1 % of strain, μ = 0, p = 100", "±"),
         ("initial slope", "±"),
         ("dilatancy slope, μ = 0, p = 100", "±"),

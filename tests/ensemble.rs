@@ -249,7 +249,7 @@ fn a_change_that_raises_the_friction_angle_by_five_degrees_is_measured_as_five_w
         group_of("base", &base, 0.3),
         group_of("stiffer", &changed, 0.4),
     ];
-    let d = sensitivity("base", &groups, &[base.clone(), changed.clone()]);
+    let d = sensitivity("base", &groups, &[base.clone(), changed.clone()], &[]);
     assert_eq!(d.len(), 1);
     let d = &d[0];
     assert_eq!(d.label, "stiffer");
@@ -281,7 +281,7 @@ fn a_change_that_raises_the_friction_angle_by_five_degrees_is_measured_as_five_w
 fn a_group_identical_to_the_reference_differs_from_it_by_nothing() {
     let base = tangent_points(28.0, -4.0, 3.0);
     let groups = [group_of("base", &base, 0.5), group_of("same", &base, 0.5)];
-    let d = &sensitivity("base", &groups, &[base.clone(), base.clone()])[0];
+    let d = &sensitivity("base", &groups, &[base.clone(), base.clone()], &[])[0];
     assert_eq!(d.friction_angle_deg, 0.0);
     assert_eq!(d.cohesion, 0.0);
     assert_eq!(d.dilatancy, 0.0);
@@ -289,7 +289,7 @@ fn a_group_identical_to_the_reference_differs_from_it_by_nothing() {
     let [lo, hi] = d.friction_angle_deg_95.unwrap();
     assert!(lo.abs() < 1e-12 && hi.abs() < 1e-12, "[{lo}, {hi}]");
     // Without a reference of that name there is nothing to compare with.
-    assert!(sensitivity("other", &groups, &[base.clone(), base]).is_empty());
+    assert!(sensitivity("other", &groups, &[base.clone(), base], &[]).is_empty());
 }
 
 #[test]
@@ -300,7 +300,7 @@ fn a_change_that_shifts_every_seed_alike_is_resolved_far_below_the_scatter_betwe
     let base = tangent_points(28.0, 0.0, 3.0);
     let changed = tangent_points(29.0, 0.0, 3.0);
     let groups = [group_of("base", &base, 0.3), group_of("up", &changed, 0.3)];
-    let d = &sensitivity("base", &groups, &[base.clone(), changed.clone()])[0];
+    let d = &sensitivity("base", &groups, &[base.clone(), changed.clone()], &[])[0];
     let [lo, hi] = d.friction_angle_deg_95.unwrap();
     assert!(lo > 0.5 && hi < 1.5, "Δφ in [{lo}, {hi}]");
     let [glo, ghi] = groups[0].interval.friction_angle_deg_95.unwrap();

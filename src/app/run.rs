@@ -100,16 +100,21 @@ pub(crate) fn sweep(
                         ci(g.interval.cohesion_one_95)
                     );
                 }
-                if let (Some(raw), Some(iv)) = (&g.fit_raw, &g.interval_raw) {
-                    println!(
-                        "    at the raw maxima: φ = {:6.2}°{}  c = {:.3} N/m{}  (against the window's: Δφ{}, Δc{})",
-                        raw.friction_angle_deg,
-                        ci(iv.friction_angle_deg_95),
-                        raw.cohesion,
-                        ci(iv.cohesion_95),
-                        ci(g.raw_minus_window_phi_95),
-                        ci(g.raw_minus_window_c_95)
-                    );
+                for (name, reading) in [
+                    ("at the raw maxima", &g.raw),
+                    ("box-averaged stress", &g.box_averaged),
+                ] {
+                    if let Some(r) = reading {
+                        println!(
+                            "    {name}: φ = {:6.2}°{}  c = {:.3} N/m{}  (against the walls' window peaks: Δφ{}, Δc{})",
+                            r.fit.friction_angle_deg,
+                            ci(r.interval.friction_angle_deg_95),
+                            r.fit.cohesion,
+                            ci(r.interval.cohesion_95),
+                            ci(r.minus_main_phi_95),
+                            ci(r.minus_main_c_95)
+                        );
+                    }
                 }
             }
             eprintln!("wrote {}/fits.json and the figures", out.display());

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::experiments::sweep;
 use crate::measure::analysis::MohrCoulomb;
-use crate::measure::ensemble::{FitInterval, Fits, Group};
+use crate::measure::ensemble::{FitInterval, Fits, Group, Reading};
 use crate::measure::ensemble::{PointStats, Stat};
 
 /// The figure sweeps, the sensitivity study, the cohesion protocols, the system size at μ = 0.5
@@ -159,16 +159,26 @@ fn cohesion_one(g: &Group) -> String {
     }
 }
 
-/// The fit at the runs' raw maxima (the paper's arrows) with its interval and its difference
-/// to the window's fit, and where one realisation of it falls.
-fn angle_raw(g: &Group) -> Option<(String, String)> {
-    let (fit, iv) = (g.fit_raw.as_ref()?, g.interval_raw.as_ref()?);
-    let mut mean = angle_of(fit, iv);
-    if let Some([lo, hi]) = g.raw_minus_window_phi_95 {
-        let d = fit.friction_angle_deg - g.fit.friction_angle_deg;
-        mean += &format!(", {d:+.1}° [{lo:+.1}, {hi:+.1}] against the window's peaks");
+/// Another reading's fit (the raw maxima, the box-averaged stress) with its interval and its
+/// difference to the main fit, and where one realisation of it falls.
+fn angle_reading(g: &Group, r: Option<&Reading>, against: &str) -> Option<(String, String)> {
+    let r = r?;
+    let mut mean = angle_of(&r.fit, &r.interval);
+    if let Some([lo, hi]) = r.minus_main_phi_95 {
+        let d = r.fit.friction_angle_deg - g.fit.friction_angle_deg;
+        mean += &format!(", {d:+.1}° [{lo:+.1}, {hi:+.1}] against {against}");
     }
-    Some((mean, angle_one_of(iv)))
+    Some((mean, angle_one_of(&r.interval)))
+}
+
+/// The fit at the runs' raw maxima (the paper's arrows).
+fn angle_raw(g: &Group) -> Option<(String, String)> {
+    angle_reading(g, g.raw.as_ref(), "the window's peaks")
+}
+
+/// The fit to the box-averaged stress (the material's, without the packing's inertia).
+fn angle_box(g: &Group) -> Option<(String, String)> {
+    angle_reading(g, g.box_averaged.as_ref(), "the walls'")
 }
 
 fn cohesion(g: &Group) -> String {
@@ -218,6 +228,12 @@ pub fn agreement(fits: &[Fits]) -> String {
                 "| friction angle, μ = 0.5, circles at each run's raw maximum | 30.5° (the paper's arrows) | {raw} | {one} | fig6-7 |"
             );
         }
+        if let Some((boxed, one)) = angle_box(g) {
+            let _ = writeln!(
+                t,
+                "| friction angle, μ = 0.5, circles of the box-averaged stress | 30.5° | {boxed} | {one} | fig6-7 |"
+            );
+        }
         let tan = |d: f64| d.to_radians().tan();
         let slope = match g.interval.friction_angle_deg_95 {
             Some([lo, hi]) => format!(
@@ -254,6 +270,12 @@ pub fn agreement(fits: &[Fits]) -> String {
             let _ = writeln!(
                 t,
                 "| friction angle, μ = 0, circles at each run's raw maximum | ≈ 13° (the paper's arrows) | {raw} | {one} | fig5, kc = 0 |"
+            );
+        }
+        if let Some((boxed, one)) = angle_box(g) {
+            let _ = writeln!(
+                t,
+                "| friction angle, μ = 0, circles of the box-averaged stress | ≈ 13° | {boxed} | {one} | fig5, kc = 0 |"
             );
         }
     }

@@ -370,7 +370,7 @@ fn read_summary(dir: &Path) -> anyhow::Result<Summary> {
 
 /// Reads every run's summary and fits the (μ, kc) groups; writes `fits.json` and the plots.
 pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
-    use crate::measure::ensemble::{fit_interval, PointStats};
+    use crate::measure::ensemble::{fit_interval, PointStats, Reading};
     let mut runs = Vec::new();
     for r in &sweep.spec.runs {
         // The curves read again by today's definitions (the peak's window, the dilatancy's).
@@ -401,6 +401,7 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
         .collect();
     let mut groups: Vec<Group> = Vec::new();
     let mut circles_by_group: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
+    let mut box_circles_by_group: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
     // The groups: the runs' own (in file order), then one per (μ, kc) of the ungrouped runs.
     let mut labels: Vec<&str> = Vec::new();
     for g in &sweep.groups {
@@ -437,16 +438,30 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                     .collect()
             };
             let by_point = circles_of(|s| (s.peak_sigma_xx, s.peak_sigma_zz));
-            // The raw maxima's circles (how much the peak's definition moves φ and c); a
-            // summary older than them has none.
-            let raw = circles_of(|s| (s.peak_sigma_xx_raw, s.peak_sigma_zz_raw));
-            let has_raw = raw.iter().flatten().all(|&(lo, hi)| hi > lo && lo > 0.0);
-            let flat_raw: Vec<(f64, f64)> = raw.iter().flatten().copied().collect();
-            let fit_raw = has_raw.then(|| analysis::mohr_coulomb(&flat_raw)).flatten();
-            let raw_delta = match fit_raw {
-                Some(_) => crate::measure::sensitivity::bootstrap_difference(&by_point, &raw),
-                None => (None, None),
+            // The other readings of each run's circle, fitted the same way, with their
+            // difference to the main fit (paired by run); a summary older than one has none.
+            let reading = |circles: Vec<Vec<(f64, f64)>>| -> Option<Reading> {
+                if !circles
+                    .iter()
+                    .flatten()
+                    .all(|&(lo, hi)| hi > lo && lo > 0.0)
+                {
+                    return None;
+                }
+                let flat: Vec<(f64, f64)> = circles.iter().flatten().copied().collect();
+                let fit = analysis::mohr_coulomb(&flat)?;
+                let (phi, c) =
+                    crate::measure::sensitivity::bootstrap_difference(&by_point, &circles);
+                Some(Reading {
+                    fit,
+                    interval: fit_interval(&circles),
+                    minus_main_phi_95: phi,
+                    minus_main_c_95: c,
+                })
             };
+            let box_circles = circles_of(|s| (s.peak_sigma_xx_box, s.peak_sigma_zz_box));
+            let raw = reading(circles_of(|s| (s.peak_sigma_xx_raw, s.peak_sigma_zz_raw)));
+            let box_averaged = reading(box_circles.clone());
             // A tangent needs two pressures: the realisations of one point scatter about one
             // circle, and a line through them is noise (a friction sweep at one p has no fit).
             if by_point.len() < 2 {
@@ -466,18 +481,22 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                 kc_over_k2: kc / k2,
                 fit,
                 interval: fit_interval(&by_point),
-                interval_raw: fit_raw.as_ref().map(|_| fit_interval(&raw)),
-                raw_minus_window_phi_95: raw_delta.0,
-                raw_minus_window_c_95: raw_delta.1,
-                fit_raw,
+                raw,
+                box_averaged,
                 pressures: mine.iter().map(|p| p.pressure).collect(),
                 dilatancy_slope: mine.iter().map(|p| p.dilatancy_slope).collect(),
             });
             circles_by_group.push(by_point);
+            box_circles_by_group.push(box_circles);
         }
     }
     let sensitivity = match &sweep.spec.reference {
-        Some(r) => crate::measure::sensitivity::sensitivity(r, &groups, &circles_by_group),
+        Some(r) => crate::measure::sensitivity::sensitivity(
+            r,
+            &groups,
+            &circles_by_group,
+            &box_circles_by_group,
+        ),
         None => Vec::new(),
     };
     let fits = Fits {

@@ -92,6 +92,15 @@ pub struct Summary {
     pub peak_sigma_zz_raw: f64,
     #[serde(default)]
     pub peak_sigma_xx_raw: f64,
+    /// σzz and σxx of the box-averaged stress (contacts, walls' included, and velocities:
+    /// [`crate::measure::box_state::measure_box`]) at that curve's own peak, found as the wall
+    /// deviator's is, N/m. The walls read the force that drives the packing, and the moving top
+    /// wall's share of it includes the force that accelerates the packing's mass; the box average
+    /// is the material's stress alone (the two agree in equilibrium). 0 in older summaries.
+    #[serde(default)]
+    pub peak_sigma_zz_box: f64,
+    #[serde(default)]
+    pub peak_sigma_xx_box: f64,
     /// Critical-state σzz − σxx: mean over the last quarter of the strain range, N/m.
     pub critical_deviator: f64,
     /// Standard deviation of σzz − σxx over that range, N/m.
@@ -224,6 +233,14 @@ pub fn summarize(rows: &[Row]) -> Summary {
     let column = |f: fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
     s.peak_sigma_zz = window_mean(&es, &column(|r| r.sigma_zz_wall), k, PEAK_WINDOW);
     s.peak_sigma_xx = window_mean(&es, &column(|r| r.sigma_xx_wall), k, PEAK_WINDOW);
+    let (zz, xx) = (column(|r| r.sigma_zz), column(|r| r.sigma_xx));
+    let box_devs: Vec<f64> = zz.iter().zip(&xx).map(|(z, x)| z - x).collect();
+    let box_smoothed = window_average(&es, &box_devs, PEAK_WINDOW);
+    let kb = (0..rows.len())
+        .max_by(|&a, &b| box_smoothed[a].total_cmp(&box_smoothed[b]))
+        .unwrap();
+    s.peak_sigma_zz_box = window_mean(&es, &zz, kb, PEAK_WINDOW);
+    s.peak_sigma_xx_box = window_mean(&es, &xx, kb, PEAK_WINDOW);
     let e_end = rows.iter().map(e).fold(0.0, f64::max);
     let late: Vec<f64> = rows
         .iter()

@@ -470,22 +470,32 @@ pub struct Group {
     #[serde(default)]
     pub interval: FitInterval,
     /// The same fit to the circles at each run's raw maximum of σzz − σxx instead of the
-    /// window's peak, with its intervals (`None` when a summary predates the raw circle).
+    /// window's peak (`None` when a summary predates the raw circle).
     #[serde(default)]
-    pub fit_raw: Option<MohrCoulomb>,
+    pub raw: Option<Reading>,
+    /// The same fit to the box-averaged stress's circles (the material's stress, without the
+    /// force the moving wall spends accelerating the packing) instead of the walls'.
     #[serde(default)]
-    pub interval_raw: Option<FitInterval>,
-    /// φ (degrees) and c (N/m) at the raw maxima minus at the window's peaks, 95 % intervals
-    /// of a bootstrap paired by run (both circles of a run enter a resample together).
-    #[serde(default)]
-    pub raw_minus_window_phi_95: Option<[f64; 2]>,
-    #[serde(default)]
-    pub raw_minus_window_c_95: Option<[f64; 2]>,
+    pub box_averaged: Option<Reading>,
     /// Its points' pressures, N/m, and their dilatancy slopes over realisations.
     #[serde(default)]
     pub pressures: Vec<f64>,
     #[serde(default)]
     pub dilatancy_slope: Vec<Stat>,
+}
+
+/// A group's fit to another reading of each run's circle, beside its main one (the window's
+/// peak of the wall stresses).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Reading {
+    /// The fit to every realisation's circle read this way.
+    pub fit: MohrCoulomb,
+    /// Its intervals, as the main fit's.
+    pub interval: FitInterval,
+    /// φ (degrees) and c (N/m) of this reading minus the main fit's, 95 % intervals of a
+    /// bootstrap paired by run (both circles of a run enter a resample together).
+    pub minus_main_phi_95: Option<[f64; 2]>,
+    pub minus_main_c_95: Option<[f64; 2]>,
 }
 
 /// One group of a sensitivity study against the reference (measured by
@@ -505,4 +515,10 @@ pub struct Delta {
     pub dilatancy_95: Option<f64>,
     /// The pressures both groups have, N/m.
     pub pressures: Vec<f64>,
+    /// Δφ of the fits to the box-averaged stress ([`Group::box_averaged`]), degrees, and its
+    /// 95 % interval (`None` when a group has no such reading).
+    #[serde(default)]
+    pub box_friction_angle_deg: Option<f64>,
+    #[serde(default)]
+    pub box_friction_angle_deg_95: Option<[f64; 2]>,
 }

@@ -16,11 +16,14 @@ use crate::measure::analysis::mohr_coulomb;
 use crate::measure::ensemble::{percentile, t_975, Delta, Group, SplitMix, BOOTSTRAP_SAMPLES};
 
 /// Every group of `groups` (with their circles per point, in the same order) but the first
-/// labelled `reference`, against it. Deterministic (a fixed-seed bootstrap).
+/// labelled `reference`, against it; with `box_circles` (the box-averaged stress's circles, in
+/// the same order; empty for none) also Δφ of that reading. Deterministic (a fixed-seed
+/// bootstrap).
 pub fn sensitivity(
     reference: &str,
     groups: &[Group],
     circles: &[Vec<Vec<(f64, f64)>>],
+    box_circles: &[Vec<Vec<(f64, f64)>>],
 ) -> Vec<Delta> {
     let Some(r) = groups.iter().position(|g| g.label == reference) else {
         return Vec::new();
@@ -29,6 +32,16 @@ pub fn sensitivity(
         .filter(|&g| g != r)
         .map(|g| {
             let mut d = delta(&groups[r], &circles[r], &groups[g], &circles[g]);
+            if let (Some(a), Some(b), Some(ca), Some(cb)) = (
+                &groups[r].box_averaged,
+                &groups[g].box_averaged,
+                box_circles.get(r),
+                box_circles.get(g),
+            ) {
+                d.box_friction_angle_deg =
+                    Some(b.fit.friction_angle_deg - a.fit.friction_angle_deg);
+                d.box_friction_angle_deg_95 = bootstrap_difference(ca, cb).0;
+            }
             // A label several groups share (one per kc) names the group with its kc/k2.
             if groups.iter().filter(|h| h.label == groups[g].label).count() > 1 {
                 d.label = format!("{}, kc/k2 = {}", d.label, groups[g].kc_over_k2);
@@ -69,6 +82,7 @@ fn delta(
         dilatancy: sum / m,
         dilatancy_95: (df > 0).then(|| t_975(df) * var.sqrt() / m),
         pressures,
+        ..Delta::default()
     }
 }
 
@@ -133,11 +147,19 @@ pub fn table(reference: &str, base: Option<&Group>, deltas: &[Delta]) -> String 
             b.fit.friction_angle_deg, b.fit.cohesion, b.pressures
         );
     }
+    // The box-averaged stress's Δφ, when the study has it: the walls' Δφ of a change that
+    // makes the loading less quasi-static includes the force that accelerates the packing.
+    let boxed = deltas.iter().any(|d| d.box_friction_angle_deg.is_some());
     let _ = writeln!(
         t,
-        "| change | Δφ (°) [95 %] | Δ dilatancy ± 95 % | Δc (N/m) [95 %] |"
+        "| change | Δφ (°) [95 %] | Δ dilatancy ± 95 % | Δc (N/m) [95 %] |{}",
+        if boxed {
+            " Δφ, box-averaged stress (°) [95 %] |"
+        } else {
+            ""
+        }
     );
-    let _ = writeln!(t, "|---|---|---|---|");
+    let _ = writeln!(t, "|---|---|---|---|{}", if boxed { "---|" } else { "" });
     let range = |v: f64, r: Option<[f64; 2]>, d: usize| match r {
         Some([lo, hi]) => format!("{v:+.d$} [{lo:+.d$}, {hi:+.d$}]"),
         None => format!("{v:+.d$}"),
@@ -147,9 +169,14 @@ pub fn table(reference: &str, base: Option<&Group>, deltas: &[Delta]) -> String 
             Some(h) => format!("{:+.3} ± {h:.3}", d.dilatancy),
             None => format!("{:+.3}", d.dilatancy),
         };
+        let box_cell = match (boxed, d.box_friction_angle_deg) {
+            (false, _) => String::new(),
+            (true, Some(v)) => format!(" {} |", range(v, d.box_friction_angle_deg_95, 2)),
+            (true, None) => " – |".to_owned(),
+        };
         let _ = writeln!(
             t,
-            "| {} | {} | {dil} | {} |",
+            "| {} | {} | {dil} | {} |{box_cell}",
             d.label,
             range(d.friction_angle_deg, d.friction_angle_deg_95, 2),
             range(d.cohesion, d.cohesion_95, 1)
