@@ -438,9 +438,14 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                     .collect()
             };
             let by_point = circles_of(|s| (s.peak_sigma_xx, s.peak_sigma_zz));
+            // A tangent needs two pressures: the realisations of one point scatter about one
+            // circle, and a line through them is noise (a friction sweep at one p has no fit).
+            if by_point.len() < 2 {
+                continue;
+            }
             // The other readings of each run's circle, fitted the same way, with their
             // difference to the main fit (paired by run); a summary older than one has none.
-            let reading = |circles: Vec<Vec<(f64, f64)>>| -> Option<Reading> {
+            let reading = |circles: &[Vec<(f64, f64)>]| -> Option<Reading> {
                 if !circles
                     .iter()
                     .flatten()
@@ -451,22 +456,17 @@ pub fn fit(sweep: &Sweep, out: &Path) -> anyhow::Result<Fits> {
                 let flat: Vec<(f64, f64)> = circles.iter().flatten().copied().collect();
                 let fit = analysis::mohr_coulomb(&flat)?;
                 let (phi, c) =
-                    crate::measure::sensitivity::bootstrap_difference(&by_point, &circles);
+                    crate::measure::sensitivity::bootstrap_difference(&by_point, circles);
                 Some(Reading {
                     fit,
-                    interval: fit_interval(&circles),
+                    interval: fit_interval(circles),
                     minus_main_phi_95: phi,
                     minus_main_c_95: c,
                 })
             };
             let box_circles = circles_of(|s| (s.peak_sigma_xx_box, s.peak_sigma_zz_box));
-            let raw = reading(circles_of(|s| (s.peak_sigma_xx_raw, s.peak_sigma_zz_raw)));
-            let box_averaged = reading(box_circles.clone());
-            // A tangent needs two pressures: the realisations of one point scatter about one
-            // circle, and a line through them is noise (a friction sweep at one p has no fit).
-            if by_point.len() < 2 {
-                continue;
-            }
+            let raw = reading(&circles_of(|s| (s.peak_sigma_xx_raw, s.peak_sigma_zz_raw)));
+            let box_averaged = reading(&box_circles);
             let circles: Vec<(f64, f64)> = by_point.iter().flatten().copied().collect();
             let Some(fit) = analysis::mohr_coulomb(&circles) else {
                 continue;

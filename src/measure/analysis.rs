@@ -200,6 +200,29 @@ pub fn window_average(x: &[f64], y: &[f64], window: f64) -> Vec<f64> {
     (0..x.len()).map(|i| window_mean(x, y, i, window)).collect()
 }
 
+/// The peak of a stress curve: the row where σzz − σxx averaged over [`PEAK_WINDOW`] of strain
+/// is largest, that average, and σzz and σxx averaged over the same window.
+struct WindowPeak {
+    row: usize,
+    deviator: f64,
+    zz: f64,
+    xx: f64,
+}
+
+fn window_peak(es: &[f64], zz: &[f64], xx: &[f64]) -> WindowPeak {
+    let devs: Vec<f64> = zz.iter().zip(xx).map(|(z, x)| z - x).collect();
+    let smoothed = window_average(es, &devs, PEAK_WINDOW);
+    let row = (0..es.len())
+        .max_by(|&a, &b| smoothed[a].total_cmp(&smoothed[b]))
+        .unwrap();
+    WindowPeak {
+        row,
+        deviator: smoothed[row],
+        zz: window_mean(es, zz, row, PEAK_WINDOW),
+        xx: window_mean(es, xx, row, PEAK_WINDOW),
+    }
+}
+
 /// Computes the strain-derived parts of a [`Summary`] from the rows; the caller fills in the
 /// parameters (pressure, μ, kc, …).
 pub fn summarize(rows: &[Row]) -> Summary {
@@ -223,24 +246,17 @@ pub fn summarize(rows: &[Row]) -> Summary {
     s.peak_sigma_xx_raw = raw.sigma_xx_wall;
     s.peak_window = PEAK_WINDOW;
     let es: Vec<f64> = rows.iter().map(e).collect();
-    let devs: Vec<f64> = rows.iter().map(dev).collect();
-    let smoothed = window_average(&es, &devs, PEAK_WINDOW);
-    let k = (0..rows.len())
-        .max_by(|&a, &b| smoothed[a].total_cmp(&smoothed[b]))
-        .unwrap();
-    s.peak_deviator = smoothed[k];
-    s.peak_strain = e(&rows[k]);
     let column = |f: fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
-    s.peak_sigma_zz = window_mean(&es, &column(|r| r.sigma_zz_wall), k, PEAK_WINDOW);
-    s.peak_sigma_xx = window_mean(&es, &column(|r| r.sigma_xx_wall), k, PEAK_WINDOW);
-    let (zz, xx) = (column(|r| r.sigma_zz), column(|r| r.sigma_xx));
-    let box_devs: Vec<f64> = zz.iter().zip(&xx).map(|(z, x)| z - x).collect();
-    let box_smoothed = window_average(&es, &box_devs, PEAK_WINDOW);
-    let kb = (0..rows.len())
-        .max_by(|&a, &b| box_smoothed[a].total_cmp(&box_smoothed[b]))
-        .unwrap();
-    s.peak_sigma_zz_box = window_mean(&es, &zz, kb, PEAK_WINDOW);
-    s.peak_sigma_xx_box = window_mean(&es, &xx, kb, PEAK_WINDOW);
+    let walls = window_peak(
+        &es,
+        &column(|r| r.sigma_zz_wall),
+        &column(|r| r.sigma_xx_wall),
+    );
+    s.peak_deviator = walls.deviator;
+    s.peak_strain = es[walls.row];
+    (s.peak_sigma_zz, s.peak_sigma_xx) = (walls.zz, walls.xx);
+    let boxed = window_peak(&es, &column(|r| r.sigma_zz), &column(|r| r.sigma_xx));
+    (s.peak_sigma_zz_box, s.peak_sigma_xx_box) = (boxed.zz, boxed.xx);
     let e_end = rows.iter().map(e).fold(0.0, f64::max);
     let late: Vec<f64> = rows
         .iter()
